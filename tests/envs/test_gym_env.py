@@ -1,0 +1,113 @@
+"""The registered gymnasium environment ``activeview/ActiveObjectDetection-v0``."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from activeview.envs import ENV_ID
+
+
+@pytest.fixture
+def env(synthetic_bank):
+    env = gym.make(ENV_ID, bank=synthetic_bank)
+    yield env
+    env.close()
+
+
+def test_passes_the_gymnasium_env_checker_without_warnings(env):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+
+
+def test_spaces_are_the_papers(env, synthetic_bank):
+    height, width = synthetic_bank.image_size
+    assert env.action_space == gym.spaces.Discrete(7)
+    assert env.observation_space["rgb"].shape == (height, width, 3)
+    assert env.observation_space["depth"].shape == (height, width, 1)
+    assert env.observation_space["target"].shape == (5,)
+
+
+def test_an_episode_stays_in_the_observation_space_and_truncates_at_ten_steps(env):
+    obs, info = env.reset(seed=3)
+    assert obs in env.observation_space
+    assert set(info) >= {"pose", "hit", "matched_detections", "class_detections"}
+    flags = []
+    for action in range(10):
+        obs, reward, terminated, truncated, info = env.step(action % 7)
+        assert obs in env.observation_space
+        assert isinstance(reward, float) and 0.0 <= reward <= 1.0
+        flags.append((terminated, truncated))
+    assert flags == [(False, False)] * 9 + [(False, True)]
+
+
+def test_the_horizon_is_a_config_key(synthetic_bank):
+    env = gym.make(ENV_ID, bank=synthetic_bank, horizon=3)
+    env.reset(seed=0)
+    assert [env.step(6)[3] for _ in range(3)] == [False, False, True]
+
+
+@pytest.mark.parametrize("action", [7, -1, 2.0, "MoveAhead"])
+def test_an_invalid_action_is_a_one_line_error_naming_it_and_the_valid_range(env, action):
+    env.reset(seed=0)
+    with pytest.raises(
+        ValueError, match=r"invalid action .*expected an integer in \[0, 6\]"
+    ) as err:
+        env.unwrapped.step(action)
+    assert repr(action) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_reset_draws_episodes_with_its_seed_or_takes_the_one_asked_for(env):
+    first = [env.reset(seed=seed)[1]["episode"] for seed in range(10)]
+    assert first == [env.reset(seed=seed)[1]["episode"] for seed in range(10)]
+    assert len(set(first)) > 1
+    obs, info = env.reset(options={"episode": 5})
+    assert info["episode"] == 5
+    with pytest.raises(ValueError, match="is not one of this env's"):
+        env.reset(options={"episode": -1})
+
+
+def test_category_and_split_restrict_the_episodes(synthetic_bank):
+    env = gym.make(ENV_ID, bank=synthetic_bank, category="bedroom", split="test")
+    plan = synthetic_bank.plan_names.index("bedroom/test-000")
+    poses = [env.reset(seed=seed)[1]["pose"] for seed in range(30)]
+    assert set(synthetic_bank.pose_plan[poses]) == {plan}
+
+
+def test_an_empty_episode_set_is_a_clear_error(synthetic_bank):
+    with pytest.raises(ValueError, match="no episodes for categories=\\['bedroom'\\], split=train"):
+        gym.make(ENV_ID, bank=synthetic_bank, category="bedroom", split="train")
+
+
+def test_dataset_is_read_with_the_scene_bank_loader(monkeypatch, synthetic_bank):
+    calls = []
+
+    def load_bank(dataset, categories=None, splits=None, images=True):
+        calls.append((dataset, categories, splits, images))
+        return synthetic_bank
+
+    monkeypatch.setattr("activeview.data.load_bank", load_bank, raising=False)
+    gym.make(ENV_ID, dataset="data/tiny", category="bathroom", split="test")
+    assert calls == [("data/tiny", ["bathroom"], ["test"], True)]
+
+
+def test_exactly_one_of_dataset_and_bank_is_needed(synthetic_bank):
+    with pytest.raises(ValueError, match="exactly one of dataset="):
+        gym.make(ENV_ID)
+    with pytest.raises(ValueError, match="exactly one of dataset="):
+        gym.make(ENV_ID, dataset="data/tiny", bank=synthetic_bank)
+
+
+def test_without_images_the_observation_is_the_target_alone(synthetic_bank):
+    env = gym.make(ENV_ID, bank=synthetic_bank, images=False)
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == {"target"} and obs in env.observation_space
+
+
+def test_render_returns_the_current_rgb_view(synthetic_bank):
+    env = gym.make(ENV_ID, bank=synthetic_bank, render_mode="rgb_array")
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(env.render(), obs["rgb"])
