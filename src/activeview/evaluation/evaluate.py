@@ -1,0 +1,88 @@
+"""Evaluate a named policy on a split of a scene bank: the JSON report and its text table."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from activeview.data.bank import SceneBank
+from activeview.envs.batched import DEFAULT_HORIZON, BatchedEnv
+from activeview.envs.episodes import episode_categories, select_episodes
+from activeview.evaluation.metrics import compute_metrics
+from activeview.evaluation.rollout import Rollout, rollout
+from activeview.policies import make_policy
+from activeview.policies.base import Seed
+from activeview.world.catalog import CATEGORIES
+
+logger = logging.getLogger(__name__)
+
+
+def sample_episodes(pool: np.ndarray, n: int, seed: Seed) -> np.ndarray:
+    """The first ``n`` of a seeded permutation of ``pool``, cycling through it again when
+    ``n`` exceeds its size (then episodes repeat, which is logged)."""
+    if n < 1:
+        raise ValueError(f"the number of episodes must be at least 1, got {n}")
+    if n > pool.size:
+        logger.warning(
+            "%d episodes requested but only %d exist: episodes repeat (each up to %d times)",
+            n,
+            pool.size,
+            -(-n // pool.size),
+        )
+    return np.resize(np.random.default_rng(seed).permutation(pool), n)
+
+
+def summarize(bank: SceneBank, records: Rollout, policy: str, split: str) -> dict[str, Any]:
+    """The evaluation report: metrics per room category present and over all episodes."""
+    category = episode_categories(bank)[records.episode]
+    return {
+        "policy": policy,
+        "split": split,
+        "horizon": int(records.reward.shape[1]),
+        "categories": {
+            CATEGORIES[c]: asdict(compute_metrics(records.take(category == c)))
+            for c in np.unique(category)
+        },
+        "overall": asdict(compute_metrics(records)),
+    }
+
+
+def evaluate(
+    bank: SceneBank,
+    policy_name: str,
+    split: str,
+    episodes: int,
+    seed: int,
+    horizon: int = DEFAULT_HORIZON,
+) -> dict[str, Any]:
+    """Roll out ``make_policy(policy_name)`` on ``episodes`` episodes of ``split`` (all the
+    bank's categories, chosen by :func:`sample_episodes`) and return :func:`summarize`'s report
+    with the episode pool size and seed added."""
+    policy = make_policy(policy_name)
+    pool = select_episodes(bank, split=split)
+    selection_seed, policy_seed = np.random.SeedSequence(seed).spawn(2)
+    ids = sample_episodes(pool, episodes, selection_seed)
+    env = BatchedEnv(bank, horizon=horizon, images=False)
+    report = summarize(bank, rollout(policy, env, ids, policy_seed), policy_name, split)
+    return {**report, "seed": seed, "episodes_available": int(pool.size)}
+
+
+def format_table(report: dict[str, Any]) -> str:
+    """A plain-text table of a report: one row per category, then the overall row."""
+    header = f"{'category':<12} {'episodes':>8} {'reward':>13} {'recall':>7} {'precision':>9} "
+    header += f"{'failure':>7}"
+    rows = [
+        f"policy {report['policy']}, split {report['split']}, horizon {report['horizon']}",
+        header,
+    ]
+    named = [*report["categories"].items(), ("overall", report["overall"])]
+    for name, m in named:
+        reward = f"{m['reward_mean']:.2f} ± {m['reward_std']:.2f}"
+        rows.append(
+            f"{name:<12} {m['episodes']:>8} {reward:>13} {m['recall']:>7.3f} "
+            f"{m['precision']:>9.3f} {m['failure_rate']:>7.3f}"
+        )
+    return "\n".join(rows)

@@ -1,0 +1,123 @@
+"""PNG figures: the views along one episode, and one object's reward over a floor plan.
+
+Figures are built on ``matplotlib.figure.Figure`` directly (Agg canvas, no pyplot state) with
+fixed pixel sizes, so they render identically in headless runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from activeview.data.bank import SceneBank
+from activeview.envs.batched import DEFAULT_MAX_DEPTH
+from activeview.evaluation.rollout import Rollout
+from activeview.world.catalog import ACTION_NAMES, OBJECT_CLASSES
+
+DPI = 100
+GT_COLOUR = "lime"
+DETECTION_COLOUR = "red"
+
+
+def plot_episode(
+    bank: SceneBank,
+    records: Rollout,
+    index: int,
+    path: str | Path,
+    panel_height: int = 160,
+    max_depth: float = DEFAULT_MAX_DEPTH,
+) -> Path:
+    """Strip of the RGB (top) and depth (bottom) views of episode ``index`` of ``records``.
+
+    Every RGB frame shows the target's ground-truth box (green), the detector's (dashed red), the
+    action that led there and the reward at that pose (the start frame's is not collected).
+    The PNG is ``(T + 1) * panel_width`` by ``2 * panel_height`` pixels, where
+    ``panel_width = round(panel_height * W / H)`` keeps the views' aspect ratio.
+    """
+    poses = records.pose[index]
+    slot = int(bank.episodes.slot[records.episode[index]])
+    height, width = bank.image_size
+    panel_width = round(panel_height * width / height)
+    n_frames = poses.size
+    fig = Figure(figsize=(n_frames * panel_width / DPI, 2 * panel_height / DPI), dpi=DPI)
+    for t, pose in enumerate(poses):
+        rgb_ax = fig.add_axes((t / n_frames, 0.5, 1 / n_frames, 0.5))
+        depth_ax = fig.add_axes((t / n_frames, 0.0, 1 / n_frames, 0.5))
+        rgb_ax.imshow(bank.rgb[pose], aspect="auto", interpolation="nearest")
+        depth = np.clip(bank.depth[pose].astype(np.float32), 0.0, max_depth)
+        depth_ax.imshow(depth, cmap="viridis", vmin=0.0, vmax=max_depth, aspect="auto")
+        _draw_box(rgb_ax, bank.gt_box[pose, slot], width, height, GT_COLOUR)
+        _draw_box(rgb_ax, bank.target_box[pose, slot], width, height, DETECTION_COLOUR, "dashed")
+        moved_by = "start" if t == 0 else ACTION_NAMES[records.action[index, t - 1]]
+        rgb_ax.text(
+            0.03,
+            0.97,
+            f"t={t} {moved_by}\nr={bank.reward[pose, slot]:.2f}",
+            transform=rgb_ax.transAxes,
+            va="top",
+            fontsize=7,
+            color="white",
+            bbox={"facecolor": "black", "alpha": 0.6, "pad": 1.5, "linewidth": 0},
+        )
+        rgb_ax.set_axis_off()
+        depth_ax.set_axis_off()
+    return _save(fig, path)
+
+
+def plot_reward_map(
+    bank: SceneBank, plan: int, slot: int, path: str | Path, size: int = 480
+) -> Path:
+    """Reward of object ``slot`` over floor plan ``plan``: per grid cell the best reward over
+    all headings; cells without a pose (unreachable) are grey, the object is a star.
+
+    The PNG is ``size`` by ``size`` pixels.
+    """
+    object_class = int(bank.object_class[plan, slot])
+    if object_class < 0:
+        raise ValueError(f"slot {slot} of plan {bank.plan_names[plan]!r} holds no object")
+    poses = bank.plan_poses(plan)
+    cells = bank.pose_cell[poses].astype(np.int64)
+    grid = np.full(cells.max(axis=0) + 1, np.nan)
+    np.fmax.at(grid, (cells[:, 0], cells[:, 1]), bank.reward[poses, slot])
+    # The bank stores cells and metric positions, not the grid's origin: fit the affine map.
+    xy1 = np.column_stack([bank.pose_xy[poses], np.ones(len(cells))])
+    to_cell = np.linalg.lstsq(xy1, cells.astype(np.float64), rcond=None)[0]
+    row, col = np.append(bank.object_xyz[plan, slot, :2], 1.0) @ to_cell
+
+    fig = Figure(figsize=(size / DPI, size / DPI), dpi=DPI)
+    ax = fig.add_subplot()
+    cmap = matplotlib.colormaps["magma"].with_extremes(bad="0.8")
+    image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", cmap=cmap, vmin=0.0, vmax=1.0)
+    # Objects stand against walls, often outside the grid of reachable cells: do not clip them.
+    ax.plot(col, row, "*", markersize=16, color="cyan", markeredgecolor="black", clip_on=False)
+    ax.set_xlabel("grid column")
+    ax.set_ylabel("grid row")
+    ax.set_title(f"{bank.plan_names[plan]}: {OBJECT_CLASSES[object_class]}", fontsize=9)
+    fig.colorbar(image, ax=ax, label="reward (max over headings)")
+    return _save(fig, path)
+
+
+def _draw_box(
+    ax: Axes, box: np.ndarray, width: int, height: int, colour: str, style: str = "solid"
+) -> None:
+    if not box.any():
+        return
+    x0, y0, x1, y1 = box * np.array([width, height, width, height])
+    # Pixel centres are at integer coordinates, so the image spans [-0.5, size - 0.5].
+    ax.add_patch(
+        Rectangle(
+            (x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False, edgecolor=colour, ls=style, lw=1.2
+        )
+    )
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, format="png")
+    return path

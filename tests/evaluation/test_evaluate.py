@@ -1,0 +1,82 @@
+"""The evaluation report: episode selection, JSON schema and the text table."""
+
+import json
+import logging
+
+import numpy as np
+import pytest
+
+from activeview.envs import select_episodes
+from activeview.evaluation import evaluate, format_table, sample_episodes
+
+METRIC_KEYS = {
+    "episodes",
+    "reward_mean",
+    "reward_std",
+    "recall",
+    "precision",
+    "failure_rate",
+    "histogram",
+}
+
+
+def test_report_schema_is_json_with_per_category_and_overall_metrics(synthetic_bank):
+    report = evaluate(synthetic_bank, "expert", "test", episodes=60, seed=0)
+    assert json.loads(json.dumps(report)) == report
+    assert {"policy", "split", "categories", "overall"} <= set(report)
+    assert report["policy"] == "expert" and report["split"] == "test"
+    assert set(report["categories"]) == {"bathroom", "bedroom"}
+    for metrics in [*report["categories"].values(), report["overall"]]:
+        assert set(metrics) == METRIC_KEYS
+        assert metrics["histogram"]["edges"] == list(range(11))
+        assert sum(metrics["histogram"]["counts"]) == metrics["episodes"]
+    assert report["overall"]["episodes"] == 60
+    assert sum(m["episodes"] for m in report["categories"].values()) == 60
+
+
+def test_evaluation_is_reproducible_and_the_oracle_bounds_every_policy(synthetic_bank):
+    reports = {
+        name: evaluate(synthetic_bank, name, "test", episodes=200, seed=4)
+        for name in ("random", "expert", "oracle")
+    }
+    assert evaluate(synthetic_bank, "random", "test", episodes=200, seed=4) == reports["random"]
+    best = reports["oracle"]["overall"]["reward_mean"]
+    assert best >= reports["expert"]["overall"]["reward_mean"]
+    assert best >= reports["random"]["overall"]["reward_mean"]
+
+
+def test_episodes_are_a_seeded_permutation_that_wraps_around(caplog):
+    pool = np.arange(10, 20)
+    first = sample_episodes(pool, 4, seed=1)
+    np.testing.assert_array_equal(first, sample_episodes(pool, 4, seed=1))
+    assert len(set(first)) == 4 and set(first) <= set(pool)
+    with caplog.at_level(logging.WARNING):
+        wrapped = sample_episodes(pool, 25, seed=1)
+    assert "25 episodes requested but only 10 exist" in caplog.text
+    assert sorted(wrapped[:10]) == list(pool)
+    np.testing.assert_array_equal(wrapped[10:20], wrapped[:10])
+    np.testing.assert_array_equal(wrapped[:4], first)
+
+
+def test_more_episodes_than_the_split_holds_repeat_them(synthetic_bank, caplog):
+    available = select_episodes(synthetic_bank, split="test").size
+    with caplog.at_level(logging.WARNING):
+        report = evaluate(synthetic_bank, "random", "test", episodes=available + 5, seed=0)
+    assert report["overall"]["episodes"] == available + 5
+    assert report["episodes_available"] == available and "episodes repeat" in caplog.text
+
+
+def test_unknown_policy_and_split_are_clear_errors(synthetic_bank):
+    with pytest.raises(ValueError, match="unknown policy 'greedy'"):
+        evaluate(synthetic_bank, "greedy", "test", episodes=5, seed=0)
+    with pytest.raises(ValueError, match=r"split=val .*splits \['test', 'train'\]"):
+        evaluate(synthetic_bank, "random", "val", episodes=5, seed=0)
+
+
+def test_table_has_a_row_per_category_and_overall(synthetic_bank):
+    report = evaluate(synthetic_bank, "oracle", "test", episodes=30, seed=0)
+    lines = format_table(report).splitlines()
+    assert lines[0].startswith("policy oracle, split test")
+    assert [line.split()[0] for line in lines[2:]] == [*report["categories"], "overall"]
+    overall = lines[-1].split()
+    assert overall[1] == "30" and float(overall[2]) == round(report["overall"]["reward_mean"], 2)
