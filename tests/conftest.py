@@ -201,5 +201,9 @@ def _read_only(bank: SceneBank) -> SceneBank:
 
 
 @pytest.fixture(scope="session")
-def synthetic_bank() -> SceneBank:
+def scene_bank() -> SceneBank:
+    """The scene bank of the env, policy and evaluation tests (read-only, shared by all).
+
+    The tests only assume what any valid bank satisfies, so this may become a real tiny dataset.
+    """
     return _read_only(build_synthetic_bank())

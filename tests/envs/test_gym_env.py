@@ -8,11 +8,12 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from activeview.envs import ENV_ID
+from activeview.world.catalog import CATEGORIES
 
 
 @pytest.fixture
-def env(synthetic_bank):
-    env = gym.make(ENV_ID, bank=synthetic_bank)
+def env(scene_bank):
+    env = gym.make(ENV_ID, bank=scene_bank)
     yield env
     env.close()
 
@@ -23,8 +24,8 @@ def test_passes_the_gymnasium_env_checker_without_warnings(env):
         check_env(env.unwrapped)
 
 
-def test_spaces_are_the_papers(env, synthetic_bank):
-    height, width = synthetic_bank.image_size
+def test_spaces_are_the_papers(env, scene_bank):
+    height, width = scene_bank.image_size
     assert env.action_space == gym.spaces.Discrete(7)
     assert env.observation_space["rgb"].shape == (height, width, 3)
     assert env.observation_space["depth"].shape == (height, width, 1)
@@ -44,8 +45,8 @@ def test_an_episode_stays_in_the_observation_space_and_truncates_at_ten_steps(en
     assert flags == [(False, False)] * 9 + [(False, True)]
 
 
-def test_the_horizon_is_a_config_key(synthetic_bank):
-    env = gym.make(ENV_ID, bank=synthetic_bank, horizon=3)
+def test_the_horizon_is_a_config_key(scene_bank):
+    env = gym.make(ENV_ID, bank=scene_bank, horizon=3)
     env.reset(seed=0)
     assert [env.step(6)[3] for _ in range(3)] == [False, False, True]
 
@@ -70,44 +71,49 @@ def test_reset_draws_episodes_with_its_seed_or_takes_the_one_asked_for(env):
         env.reset(options={"episode": -1})
 
 
-def test_category_and_split_restrict_the_episodes(synthetic_bank):
-    env = gym.make(ENV_ID, bank=synthetic_bank, category="bedroom", split="test")
-    plan = synthetic_bank.plan_names.index("bedroom/test-000")
+def test_category_and_split_restrict_the_episodes(scene_bank):
+    category, rest = scene_bank.plan_names[int(scene_bank.episode_plan()[-1])].split("/")
+    split = rest.rsplit("-", 1)[0]
+    env = gym.make(ENV_ID, bank=scene_bank, category=category, split=split)
     poses = [env.reset(seed=seed)[1]["pose"] for seed in range(30)]
-    assert set(synthetic_bank.pose_plan[poses]) == {plan}
+    names = {scene_bank.plan_names[plan] for plan in scene_bank.pose_plan[poses]}
+    assert all(name.startswith(f"{category}/{split}-") for name in names)
 
 
-def test_an_empty_episode_set_is_a_clear_error(synthetic_bank):
-    with pytest.raises(ValueError, match="no episodes for categories=\\['bedroom'\\], split=train"):
-        gym.make(ENV_ID, bank=synthetic_bank, category="bedroom", split="train")
+def test_an_empty_episode_set_is_a_clear_error(scene_bank):
+    absent = next(name for i, name in enumerate(CATEGORIES) if i not in scene_bank.plan_category)
+    with pytest.raises(
+        ValueError, match=f"no episodes for categories=\\['{absent}'\\], split=test"
+    ):
+        gym.make(ENV_ID, bank=scene_bank, category=absent, split="test")
 
 
-def test_dataset_is_read_with_the_scene_bank_loader(monkeypatch, synthetic_bank):
+def test_dataset_is_read_with_the_scene_bank_loader(monkeypatch, scene_bank):
     calls = []
 
     def load_bank(dataset, categories=None, splits=None, images=True):
         calls.append((dataset, categories, splits, images))
-        return synthetic_bank
+        return scene_bank
 
     monkeypatch.setattr("activeview.data.load_bank", load_bank, raising=False)
     gym.make(ENV_ID, dataset="data/tiny", category="bathroom", split="test")
     assert calls == [("data/tiny", ["bathroom"], ["test"], True)]
 
 
-def test_exactly_one_of_dataset_and_bank_is_needed(synthetic_bank):
+def test_exactly_one_of_dataset_and_bank_is_needed(scene_bank):
     with pytest.raises(ValueError, match="exactly one of dataset="):
         gym.make(ENV_ID)
     with pytest.raises(ValueError, match="exactly one of dataset="):
-        gym.make(ENV_ID, dataset="data/tiny", bank=synthetic_bank)
+        gym.make(ENV_ID, dataset="data/tiny", bank=scene_bank)
 
 
-def test_without_images_the_observation_is_the_target_alone(synthetic_bank):
-    env = gym.make(ENV_ID, bank=synthetic_bank, images=False)
+def test_without_images_the_observation_is_the_target_alone(scene_bank):
+    env = gym.make(ENV_ID, bank=scene_bank, images=False)
     obs, _ = env.reset(seed=0)
     assert set(obs) == {"target"} and obs in env.observation_space
 
 
-def test_render_returns_the_current_rgb_view(synthetic_bank):
-    env = gym.make(ENV_ID, bank=synthetic_bank, render_mode="rgb_array")
+def test_render_returns_the_current_rgb_view(scene_bank):
+    env = gym.make(ENV_ID, bank=scene_bank, render_mode="rgb_array")
     obs, _ = env.reset(seed=0)
     np.testing.assert_array_equal(env.render(), obs["rgb"])

@@ -20,26 +20,28 @@ METRIC_KEYS = {
 }
 
 
-def test_report_schema_is_json_with_per_category_and_overall_metrics(synthetic_bank):
-    report = evaluate(synthetic_bank, "expert", "test", episodes=60, seed=0)
+def test_report_schema_is_json_with_per_category_and_overall_metrics(scene_bank):
+    pool = select_episodes(scene_bank, split="test")
+    report = evaluate(scene_bank, "expert", "test", episodes=pool.size, seed=0)
     assert json.loads(json.dumps(report)) == report
     assert {"policy", "split", "categories", "overall"} <= set(report)
     assert report["policy"] == "expert" and report["split"] == "test"
-    assert set(report["categories"]) == {"bathroom", "bedroom"}
+    names = np.array(scene_bank.plan_names)[scene_bank.episode_plan()[pool]]
+    assert set(report["categories"]) == {name.split("/")[0] for name in names}
     for metrics in [*report["categories"].values(), report["overall"]]:
         assert set(metrics) == METRIC_KEYS
         assert metrics["histogram"]["edges"] == list(range(11))
         assert sum(metrics["histogram"]["counts"]) == metrics["episodes"]
-    assert report["overall"]["episodes"] == 60
-    assert sum(m["episodes"] for m in report["categories"].values()) == 60
+    assert report["overall"]["episodes"] == pool.size == report["episodes_available"]
+    assert sum(m["episodes"] for m in report["categories"].values()) == pool.size
 
 
-def test_evaluation_is_reproducible_and_the_oracle_bounds_every_policy(synthetic_bank):
+def test_evaluation_is_reproducible_and_the_oracle_bounds_every_policy(scene_bank):
     reports = {
-        name: evaluate(synthetic_bank, name, "test", episodes=200, seed=4)
+        name: evaluate(scene_bank, name, "test", episodes=200, seed=4)
         for name in ("random", "expert", "oracle")
     }
-    assert evaluate(synthetic_bank, "random", "test", episodes=200, seed=4) == reports["random"]
+    assert evaluate(scene_bank, "random", "test", episodes=200, seed=4) == reports["random"]
     best = reports["oracle"]["overall"]["reward_mean"]
     assert best >= reports["expert"]["overall"]["reward_mean"]
     assert best >= reports["random"]["overall"]["reward_mean"]
@@ -58,23 +60,23 @@ def test_episodes_are_a_seeded_permutation_that_wraps_around(caplog):
     np.testing.assert_array_equal(wrapped[:4], first)
 
 
-def test_more_episodes_than_the_split_holds_repeat_them(synthetic_bank, caplog):
-    available = select_episodes(synthetic_bank, split="test").size
+def test_more_episodes_than_the_split_holds_repeat_them(scene_bank, caplog):
+    available = select_episodes(scene_bank, split="test").size
     with caplog.at_level(logging.WARNING):
-        report = evaluate(synthetic_bank, "random", "test", episodes=available + 5, seed=0)
+        report = evaluate(scene_bank, "random", "test", episodes=available + 5, seed=0)
     assert report["overall"]["episodes"] == available + 5
     assert report["episodes_available"] == available and "episodes repeat" in caplog.text
 
 
-def test_unknown_policy_and_split_are_clear_errors(synthetic_bank):
+def test_unknown_policy_and_split_are_clear_errors(scene_bank):
     with pytest.raises(ValueError, match="unknown policy 'greedy'"):
-        evaluate(synthetic_bank, "greedy", "test", episodes=5, seed=0)
-    with pytest.raises(ValueError, match=r"split=val .*splits \['test', 'train'\]"):
-        evaluate(synthetic_bank, "random", "val", episodes=5, seed=0)
+        evaluate(scene_bank, "greedy", "test", episodes=5, seed=0)
+    with pytest.raises(ValueError, match=r"split=holdout .*splits \['"):
+        evaluate(scene_bank, "random", "holdout", episodes=5, seed=0)
 
 
-def test_table_has_a_row_per_category_and_overall(synthetic_bank):
-    report = evaluate(synthetic_bank, "oracle", "test", episodes=30, seed=0)
+def test_table_has_a_row_per_category_and_overall(scene_bank):
+    report = evaluate(scene_bank, "oracle", "test", episodes=30, seed=0)
     lines = format_table(report).splitlines()
     assert lines[0].startswith("policy oracle, split test")
     assert [line.split()[0] for line in lines[2:]] == [*report["categories"], "overall"]

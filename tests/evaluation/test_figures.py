@@ -1,5 +1,7 @@
 """Figures are valid PNGs of the documented pixel sizes."""
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -18,23 +20,24 @@ def read_png(path):
     return image
 
 
-def test_episode_strip_shows_every_frame_of_an_episode(synthetic_bank, tmp_path):
-    env = BatchedEnv(synthetic_bank, horizon=10, images=False)
+def test_episode_strip_shows_every_frame_of_an_episode(scene_bank, tmp_path):
+    env = BatchedEnv(scene_bank, horizon=10, images=False)
     records = rollout(ExpertPolicy(), env, np.arange(4), seed=0)
-    path = plot_episode(synthetic_bank, records, 2, tmp_path / "strip" / "episode.png", 80)
-    height, width = synthetic_bank.image_size
+    path = plot_episode(scene_bank, records, 2, tmp_path / "strip" / "episode.png", 80)
+    height, width = scene_bank.image_size
     image = read_png(path)
     assert image.shape[:2] == (2 * 80, 11 * round(80 * width / height))
     assert image.std() > 0
 
 
-def test_reward_map_is_a_square_png(synthetic_bank, tmp_path):
-    path = plot_reward_map(synthetic_bank, plan=1, slot=0, path=tmp_path / "map.png", size=300)
+def test_reward_map_is_a_square_png(scene_bank, tmp_path):
+    plan, slot = int(scene_bank.episode_plan()[0]), int(scene_bank.episodes.slot[0])
+    path = plot_reward_map(scene_bank, plan, slot, tmp_path / "map.png", size=300)
     image = read_png(path)
     assert image.shape[:2] == (300, 300)
 
 
-def test_reward_map_of_an_empty_slot_is_an_error(synthetic_bank, tmp_path):
-    empty = int(np.flatnonzero(synthetic_bank.object_class[0] < 0)[0])
+def test_reward_map_of_an_empty_slot_is_an_error(scene_bank, tmp_path):
+    empty = dataclasses.replace(scene_bank, object_class=np.full_like(scene_bank.object_class, -1))
     with pytest.raises(ValueError, match="holds no object"):
-        plot_reward_map(synthetic_bank, plan=0, slot=empty, path=tmp_path / "map.png")
+        plot_reward_map(empty, plan=0, slot=0, path=tmp_path / "map.png")

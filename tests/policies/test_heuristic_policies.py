@@ -13,40 +13,48 @@ def heading_direction(bank, pose, turn=0.0):
 
 
 @pytest.mark.parametrize(
-    ("turn", "distance", "expected"),
+    ("half_steps", "distance", "expected"),
     [
         (0.0, 3.0, Action.MOVE_AHEAD),
         (0.0, 1.0, Action.STOP),
-        (0.2, 3.0, Action.MOVE_AHEAD),  # within half a heading step (0.26 rad) is centred
-        (0.4, 3.0, Action.ROTATE_LEFT),
-        (-0.4, 1.0, Action.ROTATE_RIGHT),
-        (np.pi - 0.1, 3.0, Action.ROTATE_LEFT),
+        (0.9, 3.0, Action.MOVE_AHEAD),  # within half a heading step counts as centred
+        (-0.9, 1.0, Action.STOP),
+        (1.1, 3.0, Action.ROTATE_LEFT),
+        (-1.1, 1.0, Action.ROTATE_RIGHT),
     ],
 )
 def test_expert_faces_the_target_then_walks_to_the_stop_distance(
-    synthetic_bank, turn, distance, expected
+    scene_bank, half_steps, distance, expected
 ):
-    pose = np.arange(0, synthetic_bank.n_poses, 7)
-    target = synthetic_bank.pose_xy[pose] + distance * heading_direction(synthetic_bank, pose, turn)
-    actions = expert_actions(synthetic_bank, pose, target, stop_distance=1.5)
+    pose = np.arange(0, scene_bank.n_poses, 7)
+    turn = half_steps * np.pi / scene_bank.n_headings
+    target = scene_bank.pose_xy[pose] + distance * heading_direction(scene_bank, pose, turn)
+    actions = expert_actions(scene_bank, pose, target, stop_distance=1.5)
     assert actions.dtype == np.int64
     np.testing.assert_array_equal(actions, expected)
 
 
-def test_expert_keeps_walking_into_an_obstacle(synthetic_bank):
-    bank = synthetic_bank
+def test_expert_turns_the_short_way_round(scene_bank):
+    pose = np.arange(0, scene_bank.n_poses, 7)
+    for turn, expected in ((np.pi - 0.1, Action.ROTATE_LEFT), (0.1 - np.pi, Action.ROTATE_RIGHT)):
+        target = scene_bank.pose_xy[pose] + 3.0 * heading_direction(scene_bank, pose, turn)
+        np.testing.assert_array_equal(expert_actions(scene_bank, pose, target, 1.5), expected)
+
+
+def test_expert_keeps_walking_into_an_obstacle(scene_bank):
+    bank = scene_bank
     blocked = np.flatnonzero(bank.next_pose[:, Action.MOVE_AHEAD] == np.arange(bank.n_poses))
     target = bank.pose_xy[blocked] + 3.0 * heading_direction(bank, blocked)
     actions = expert_actions(bank, blocked, target, stop_distance=1.5)
     np.testing.assert_array_equal(actions, Action.MOVE_AHEAD)
 
 
-def test_random_policy_is_seeded_and_uniform_over_all_actions(synthetic_bank):
+def test_random_policy_is_seeded_and_uniform_over_all_actions(scene_bank):
     info = {"pose": np.zeros(5000, dtype=np.int64)}
     policy = RandomPolicy()
-    policy.reset(synthetic_bank, info["pose"], info["pose"], 10, seed=1)
+    policy.reset(scene_bank, info["pose"], info["pose"], 10, seed=1)
     first = policy.act({}, info, 0)
-    policy.reset(synthetic_bank, info["pose"], info["pose"], 10, seed=1)
+    policy.reset(scene_bank, info["pose"], info["pose"], 10, seed=1)
     np.testing.assert_array_equal(policy.act({}, info, 0), first)
     assert first.dtype == np.int64
     counts = np.bincount(first, minlength=7)

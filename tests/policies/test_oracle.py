@@ -38,8 +38,8 @@ def test_dp_matches_brute_force_enumeration_on_a_tiny_graph(seed):
     np.testing.assert_allclose(achieved, value)
 
 
-def test_dp_matches_brute_force_on_the_scene_bank(synthetic_bank):
-    bank, ids = synthetic_bank, np.arange(0, len(synthetic_bank.episodes), 97)
+def test_dp_matches_brute_force_on_the_scene_bank(scene_bank):
+    bank, ids = scene_bank, np.arange(0, len(scene_bank.episodes), 97)
     oracle = OraclePolicy()
     pose, slot = bank.episodes.pose[ids], bank.episodes.slot[ids]
     oracle.reset(bank, pose, slot, horizon=3, seed=0)
@@ -50,9 +50,9 @@ def test_dp_matches_brute_force_on_the_scene_bank(synthetic_bank):
     np.testing.assert_allclose(oracle.value, best, rtol=1e-6)
 
 
-def test_oracle_is_an_upper_bound_of_expert_and_random_on_every_episode(synthetic_bank):
-    env = BatchedEnv(synthetic_bank, images=False)
-    ids = np.arange(len(synthetic_bank.episodes))
+def test_oracle_is_an_upper_bound_of_expert_and_random_on_every_episode(scene_bank):
+    env = BatchedEnv(scene_bank, images=False)
+    ids = np.arange(len(scene_bank.episodes))
     oracle = OraclePolicy()
     optimal = rollout(oracle, env, ids, seed=0).total_reward
     np.testing.assert_allclose(optimal, oracle.value, rtol=1e-6)
