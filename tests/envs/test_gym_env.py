@@ -1,5 +1,6 @@
 """The registered gymnasium environment ``activeview/ActiveObjectDetection-v0``."""
 
+import dataclasses
 import warnings
 
 import gymnasium as gym
@@ -18,7 +19,9 @@ def env(scene_bank):
     env.close()
 
 
-def test_passes_the_gymnasium_env_checker_without_warnings(env):
+@pytest.mark.parametrize("images", [True, False])
+def test_passes_the_gymnasium_env_checker_without_warnings(scene_bank, images):
+    env = gym.make(ENV_ID, bank=scene_bank, images=images)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped)
@@ -117,3 +120,6 @@ def test_render_returns_the_current_rgb_view(scene_bank):
     env = gym.make(ENV_ID, bank=scene_bank, render_mode="rgb_array")
     obs, _ = env.reset(seed=0)
     np.testing.assert_array_equal(env.render(), obs["rgb"])
+    no_images = dataclasses.replace(scene_bank, rgb=None, depth=None)
+    with pytest.raises(ValueError, match="render_mode 'rgb_array' is not available"):
+        gym.make(ENV_ID, bank=no_images, images=False, render_mode="rgb_array")

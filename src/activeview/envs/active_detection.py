@@ -56,13 +56,16 @@ class ActiveObjectDetectionEnv(gym.Env[Observation, np.int64]):
     ) -> None:
         if (dataset is None) == (bank is None):
             raise ValueError("pass exactly one of dataset= (a directory) or bank= (a SceneBank)")
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"unknown render_mode {render_mode!r}: expected None or 'rgb_array'")
-        if render_mode == "rgb_array" and not images:
-            raise ValueError("render_mode='rgb_array' needs images=True")
         categories = None if category is None else [category]
         if bank is None:
             bank = _load_bank(dataset, categories, split, images)
+        # Rendering shows the stored view, so it needs a bank with images (not image observations).
+        self.metadata = {**self.metadata, "render_modes": ["rgb_array"] if bank.has_images else []}
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode {render_mode!r} is not available: expected one of "
+                f"{[None, *self.metadata['render_modes']]}"
+            )
         self._batch = BatchedEnv(bank, horizon=horizon, max_depth=max_depth, images=images)
         self._episode_ids = select_episodes(bank, categories, split)
         self.observation_space = self._batch.single_observation_space
