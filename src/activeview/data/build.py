@@ -1,0 +1,242 @@
+"""Build an interactive dataset: render every reachable pose of every floor plan, detect, reward.
+
+Floor plans are independent, so they are built in parallel worker processes (each with its own
+EGL context and single-threaded detector), can be split across machines with ``shard=(i, n)``,
+and a rerun skips the plans whose files already exist.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from activeview.data.episodes import initial_episodes
+from activeview.data.storage import (
+    SCHEMA_VERSION,
+    DatasetError,
+    PlanRecord,
+    file_sha256,
+    plan_path,
+    read_plan_attrs,
+    write_manifest,
+    write_plan,
+)
+from activeview.detection.interface import Detector
+from activeview.detection.reward import reward_table
+from activeview.world.annotate import annotate
+from activeview.world.catalog import OBJECT_CLASSES
+from activeview.world.config import DetectorConfig, WorldConfig
+from activeview.world.floorplan import generate_floorplan, plan_ids
+from activeview.world.grid import build_pose_graph
+from activeview.world.renderer import Renderer
+
+RENDER_CHUNK = 256  # views rendered, annotated and detected together
+
+
+def load_world_detector(config: DetectorConfig) -> Detector:
+    from activeview.detection.checkpoint import load_builtin_detector, load_detector
+
+    options = dict(
+        max_detections=config.max_detections,
+        score_threshold=config.score_threshold,
+        batch_size=config.batch_size,
+    )
+    if config.weights == "builtin":
+        return load_builtin_detector(**options)
+    return load_detector(Path(config.weights), **options)
+
+
+def plan_name(category: str, split: str, index: int) -> str:
+    return f"{category}/{split}-{index:03d}"
+
+
+def build_floorplan(
+    config: WorldConfig,
+    renderer: Renderer,
+    detector: Detector,
+    category: str,
+    split: str,
+    index: int,
+) -> PlanRecord:
+    """Render, annotate, detect and reward every pose of one floor plan."""
+    plan = generate_floorplan(config, category, split, index)
+    graph = build_pose_graph(plan, config.grid)
+    renderer.load(plan)
+    labels = np.array([obj.label for obj in plan.targets], dtype=np.int16)
+    xy, yaw = graph.pose_xy, graph.pose_yaw
+    chunks = []
+    for start in range(0, graph.n_poses, RENDER_CHUNK):
+        views = renderer.render(xy[start : start + RENDER_CHUNK], yaw[start : start + RENDER_CHUNK])
+        truth = annotate(views.instance, views.unoccluded)
+        detections = detector.detect(views.rgb)
+        rewards = reward_table(detections, truth.gt_box, labels, len(OBJECT_CLASSES))
+        chunks.append((views.rgb, views.depth.astype(np.float16), truth, detections, rewards))
+
+    def stack(get) -> np.ndarray:
+        return np.concatenate([get(chunk) for chunk in chunks])
+
+    gt_box = stack(lambda c: c[2].gt_box)
+    reward = stack(lambda c: c[4].reward)
+    objects = plan.objects
+    centres = np.array([obj.center for obj in plan.targets], dtype=np.float32).reshape(-1, 3)
+    episode_pose, episode_slot = initial_episodes(
+        reward, gt_box, xy, centres, config.episodes, config.camera.resolution
+    )
+    return PlanRecord(
+        pose_cell=graph.pose_cell,
+        pose_heading=graph.pose_heading,
+        pose_xy=xy,
+        next_pose=graph.next_pose,
+        free=graph.free,
+        object_kind=np.array([obj.kind for obj in objects]),
+        object_label=np.array([obj.label for obj in objects], dtype=np.int16),
+        object_lo=np.array([obj.lo for obj in objects], dtype=np.float32),
+        object_hi=np.array([obj.hi for obj in objects], dtype=np.float32),
+        object_blocks=np.array([obj.blocks for obj in objects], dtype=bool),
+        rgb=stack(lambda c: c[0]),
+        depth=stack(lambda c: c[1]),
+        gt_box=gt_box,
+        visible_pixels=stack(lambda c: c[2].visible_pixels),
+        visible_fraction=stack(lambda c: c[2].visible_fraction),
+        det_boxes=stack(lambda c: c[3].boxes),
+        det_labels=stack(lambda c: c[3].labels),
+        det_scores=stack(lambda c: c[3].scores),
+        reward=reward,
+        target_box=stack(lambda c: c[4].target_box),
+        matched_detections=stack(lambda c: c[4].matched),
+        class_detections=stack(lambda c: c[4].class_counts),
+        episode_pose=episode_pose,
+        episode_slot=episode_slot,
+    )
+
+
+def plan_attrs(
+    config: WorldConfig, detector_checksum: str, category: str, split: str, index: int
+) -> dict:
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "world_hash": config.scene_hash(),
+        "detector_checksum": detector_checksum,
+        "category": category,
+        "split": split,
+        "index": index,
+        "n_headings": config.grid.n_headings,
+        "cell_size": config.grid.cell_size,
+        "resolution": config.camera.resolution,
+    }
+
+
+@dataclass(frozen=True)
+class _Job:
+    config: WorldConfig
+    out: str
+    category: str
+    split: str
+    index: int
+
+
+_worker: dict = {}
+
+
+def _init_worker(config: WorldConfig) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    _worker["renderer"] = Renderer(config.camera)
+    _worker["detector"] = load_world_detector(config.detector)
+
+
+def _run_job(job: _Job) -> tuple[str, int, float]:
+    start = time.perf_counter()
+    detector = _worker["detector"]
+    record = build_floorplan(
+        job.config, _worker["renderer"], detector, job.category, job.split, job.index
+    )
+    name = plan_name(job.category, job.split, job.index)
+    attrs = plan_attrs(job.config, detector.checksum, job.category, job.split, job.index)
+    write_plan(plan_path(Path(job.out), name), record, attrs)
+    return name, len(record.pose_heading), time.perf_counter() - start
+
+
+def _check_existing(path: Path, expected: dict) -> None:
+    attrs = read_plan_attrs(path)
+    for key, label in (
+        ("schema_version", "dataset schema version"),
+        ("world_hash", "world config"),
+        ("detector_checksum", "detector weights"),
+    ):
+        if attrs.get(key) != expected[key]:
+            raise DatasetError(
+                f"{path} was built with a different {label} ({attrs.get(key)} != "
+                f"{expected[key]}): build into a fresh --out directory, or rebuild with the "
+                "config and detector this dataset was made with"
+            )
+
+
+def build_dataset(
+    config: WorldConfig,
+    out: Path,
+    workers: int = 2,
+    shard: tuple[int, int] = (0, 1),
+    progress: bool = True,
+) -> dict:
+    """Build (or resume) the plans of this shard, then write the manifest of what exists."""
+    out = Path(out)
+    index, count = shard
+    if not 0 <= index < count:
+        raise ValueError(f"shard {index}/{count} is invalid: use --shard I/N with 0 <= I < N")
+    out.mkdir(parents=True, exist_ok=True)
+    detector_checksum = load_world_detector(config.detector).checksum
+    plans = plan_ids(config)
+    mine = plans[index::count]
+    todo = []
+    for category, split, i in mine:
+        path = plan_path(out, plan_name(category, split, i))
+        if path.exists():
+            _check_existing(path, plan_attrs(config, detector_checksum, category, split, i))
+        else:
+            todo.append(_Job(config, str(out), category, split, i))
+    if todo:
+        _run_jobs(config, todo, workers, progress)
+    return finalize_manifest(config, out, detector_checksum)
+
+
+def _run_jobs(config: WorldConfig, jobs: list[_Job], workers: int, progress: bool) -> None:
+    bar = tqdm(total=len(jobs), desc="floor plans", unit="plan", disable=not progress)
+    views, start = 0, time.perf_counter()
+    context = mp.get_context("spawn")
+    with context.Pool(max(1, min(workers, len(jobs))), _init_worker, (config,)) as pool:
+        for name, n_views, _ in pool.imap_unordered(_run_job, jobs):
+            views += n_views
+            bar.set_postfix(last=name, views_per_s=f"{views / (time.perf_counter() - start):.0f}")
+            bar.update()
+    bar.close()
+
+
+def finalize_manifest(config: WorldConfig, out: Path, detector_checksum: str) -> dict:
+    """Record every finished plan file with its checksum; ``complete`` once none is missing."""
+    files, missing = {}, []
+    for category, split, i in plan_ids(config):
+        name = plan_name(category, split, i)
+        path = plan_path(out, name)
+        if path.exists():
+            files[name] = {"sha256": file_sha256(path), "bytes": path.stat().st_size}
+        else:
+            missing.append(name)
+    manifest = {
+        "schema_version": SCHEMA_VERSION,
+        "world": dataclasses.asdict(config),
+        "world_hash": config.scene_hash(),
+        "detector_checksum": detector_checksum,
+        "plans": files,
+        "missing": missing,
+        "complete": not missing,
+    }
+    write_manifest(out, manifest)
+    return manifest

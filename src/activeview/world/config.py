@@ -1,0 +1,167 @@
+"""The world configuration: everything that decides which floor plans, poses and views exist."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from activeview.utils.config import ConfigError, from_mapping, load_yaml, stable_hash
+from activeview.world.catalog import CATEGORIES
+
+SPLITS: tuple[str, ...] = ("train", "val", "test")
+
+
+@dataclass(frozen=True)
+class SplitSizes:
+    """Floor plans per category and split. A plan is identified by (category, split, index)."""
+
+    train: int = 20
+    val: int = 5
+    test: int = 5
+
+    def __post_init__(self) -> None:
+        for split in SPLITS:
+            if getattr(self, split) < 0:
+                raise ValueError(f"splits.{split} must be >= 0")
+        if self.train + self.val + self.test == 0:
+            raise ValueError("splits must hold at least one floor plan")
+
+    def size(self, split: str) -> int:
+        return int(getattr(self, split))
+
+
+@dataclass(frozen=True)
+class GridConfig:
+    """The robot's discrete pose space: square cells and evenly spaced headings."""
+
+    cell_size: float = 0.30
+    n_headings: int = 12
+    robot_radius: float = 0.18
+
+    def __post_init__(self) -> None:
+        if self.cell_size <= 0:
+            raise ValueError("grid.cell_size must be positive")
+        if self.n_headings < 4 or self.n_headings % 4:
+            raise ValueError("grid.n_headings must be a multiple of 4 (so strafes are exact)")
+        if not 0 < self.robot_radius < 1.0:
+            raise ValueError("grid.robot_radius must be in (0, 1) metres")
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """Pinhole camera on the robot; views are square ``resolution`` pixels."""
+
+    resolution: int = 96
+    fov_deg: float = 90.0
+    height: float = 1.2
+    pitch_deg: float = -10.0
+    near: float = 0.05
+    max_depth: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.resolution < 16 or self.resolution % 16:
+            raise ValueError("camera.resolution must be a multiple of 16, at least 16")
+        if not 20.0 <= self.fov_deg <= 150.0:
+            raise ValueError("camera.fov_deg must be within [20, 150]")
+        if not 0.2 <= self.height <= 2.5:
+            raise ValueError("camera.height must be within [0.2, 2.5] metres")
+        if not -60.0 <= self.pitch_deg <= 60.0:
+            raise ValueError("camera.pitch_deg must be within [-60, 60]")
+        if not 0 < self.near < self.max_depth:
+            raise ValueError("camera.near must be positive and below camera.max_depth")
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    """How crowded the procedural rooms are; scale factors apply to every category."""
+
+    room_scale: float = 1.0
+    clutter: float = 1.0
+    partition_probability: float = 0.5
+    l_shape_probability: float = 0.4
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.room_scale <= 2.0:
+            raise ValueError("layout.room_scale must be within [0.5, 2]")
+        if not 0.0 <= self.clutter <= 3.0:
+            raise ValueError("layout.clutter must be within [0, 3]")
+        for name in ("partition_probability", "l_shape_probability"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"layout.{name} must be a probability in [0, 1]")
+
+
+@dataclass(frozen=True)
+class EpisodeRules:
+    """The paper's rules for initial poses (Section V-A)."""
+
+    max_reward: float = 0.2
+    min_box_area_at_300: float = 200.0
+    min_distance: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.max_reward <= 1.0:
+            raise ValueError("episodes.max_reward must be in [0, 1]")
+        if self.min_box_area_at_300 < 0 or self.min_distance < 0:
+            raise ValueError("episodes.min_box_area_at_300 and min_distance must be >= 0")
+
+    def min_box_area(self, resolution: int) -> float:
+        """The area threshold in pixels at ``resolution`` (the paper's 200 px is at 300x300)."""
+        return self.min_box_area_at_300 * (resolution / 300.0) ** 2
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """The frozen detector that produces the rewards ("builtin": the weights in the package)."""
+
+    weights: str = "builtin"
+    score_threshold: float = 0.05
+    max_detections: int = 16
+    batch_size: int = 64
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.score_threshold < 1.0:
+            raise ValueError("detector.score_threshold must be in [0, 1)")
+        if self.max_detections < 1 or self.batch_size < 1:
+            raise ValueError("detector.max_detections and detector.batch_size must be >= 1")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    name: str = "default"
+    seed: int = 0
+    categories: tuple[str, ...] = CATEGORIES
+    splits: SplitSizes = field(default_factory=SplitSizes)
+    grid: GridConfig = field(default_factory=GridConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    layout: LayoutConfig = field(default_factory=LayoutConfig)
+    episodes: EpisodeRules = field(default_factory=EpisodeRules)
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+
+    def __post_init__(self) -> None:
+        if not self.categories:
+            raise ValueError("categories must name at least one room category")
+        for category in self.categories:
+            if category not in CATEGORIES:
+                raise ValueError(
+                    f"unknown category {category!r} in categories: "
+                    f"expected some of {', '.join(CATEGORIES)}"
+                )
+        if len(set(self.categories)) != len(self.categories):
+            raise ValueError("categories must not repeat")
+
+    def scene_hash(self) -> str:
+        """Hash of what decides the rendered views and rewards (not the name or batch size)."""
+        content = dataclasses.asdict(self)
+        content.pop("name")
+        content["detector"].pop("batch_size")
+        return stable_hash(content)
+
+
+def load_world_config(path: str | Path) -> WorldConfig:
+    """Read a world YAML; unknown keys and impossible values are reported with their key."""
+    data = load_yaml(path)
+    try:
+        return from_mapping(WorldConfig, data, "world")
+    except ConfigError as error:
+        raise ConfigError(f"{path}: {error}") from None
