@@ -1,0 +1,1 @@
+"""The ``activeview`` command line."""

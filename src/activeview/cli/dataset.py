@@ -1,0 +1,95 @@
+"""``activeview dataset build | verify | info``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from activeview.data.build import build_dataset
+from activeview.data.inspect import dataset_info, verify_dataset
+from activeview.world.config import load_world_config
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    try:
+        index, count = (int(part) for part in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--shard {text!r}: expected I/N, e.g. 0/4") from None
+    if not 0 <= index < count:
+        raise argparse.ArgumentTypeError(f"--shard {text!r}: I must be in [0, N)")
+    return index, count
+
+
+def add_arguments(subparsers: argparse._SubParsersAction) -> None:
+    dataset = subparsers.add_parser("dataset", help="build, verify or describe a dataset")
+    commands = dataset.add_subparsers(dest="dataset_command", required=True)
+
+    build = commands.add_parser("build", help="render and reward every pose of a world")
+    build.add_argument("--world", required=True, help="world YAML, e.g. configs/world/default.yaml")
+    build.add_argument("--out", required=True, type=Path, help="dataset directory")
+    build.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="parallel worker processes (default: one per core)",
+    )
+    build.add_argument(
+        "--shard",
+        type=parse_shard,
+        default=(0, 1),
+        help="build only shard I of N (I/N), e.g. one per machine",
+    )
+    build.add_argument("--no-progress", action="store_true", help="no progress bar")
+    build.set_defaults(func=build_command)
+
+    verify = commands.add_parser("verify", help="check a dataset's integrity")
+    verify.add_argument("path", type=Path)
+    verify.set_defaults(func=verify_command)
+
+    info = commands.add_parser("info", help="counts per category and split")
+    info.add_argument("path", type=Path)
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(func=info_command)
+
+
+def build_command(args: argparse.Namespace) -> int:
+    config = load_world_config(args.world)
+    manifest = build_dataset(
+        config, args.out, workers=args.workers, shard=args.shard, progress=not args.no_progress
+    )
+    done, missing = len(manifest["plans"]), len(manifest["missing"])
+    state = "complete" if manifest["complete"] else f"{missing} plans left to other shards"
+    print(f"{args.out}: {done} floor plans built, {state}")
+    return 0
+
+
+def verify_command(args: argparse.Namespace) -> int:
+    problems = verify_dataset(args.path)
+    for problem in problems:
+        print(problem)
+    print(f"{args.path}: {'OK' if not problems else f'{len(problems)} problems'}")
+    return 0 if not problems else 1
+
+
+def info_command(args: argparse.Namespace) -> int:
+    info = dataset_info(args.path)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(
+        f"{info['path']}: world {info['world']} at {info['resolution']} px, "
+        f"{'complete' if info['complete'] else 'incomplete'}"
+    )
+    print(
+        f"{'category':<12} {'split':<6} {'plans':>5} {'poses':>7} {'targets':>7} "
+        f"{'episodes':>8} {'MB':>7}"
+    )
+    for category, splits in info["categories"].items():
+        for split, row in splits.items():
+            print(
+                f"{category:<12} {split:<6} {row['plans']:>5} {row['poses']:>7} "
+                f"{row['targets']:>7} {row['episodes']:>8} {row['bytes'] / 1e6:>7.1f}"
+            )
+    return 0

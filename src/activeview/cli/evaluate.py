@@ -1,0 +1,110 @@
+"""``activeview evaluate`` and ``activeview plot``: reference policies on a split, and pictures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from activeview.data import load_bank
+from activeview.envs import DEFAULT_HORIZON, BatchedEnv, select_episodes
+from activeview.evaluation.evaluate import evaluate, format_table
+from activeview.evaluation.figures import plot_episode, plot_reward_map
+from activeview.evaluation.rollout import rollout
+from activeview.policies import POLICIES, make_policy
+from activeview.world.catalog import CATEGORIES
+from activeview.world.config import SPLITS
+
+
+def add_arguments(subparsers: argparse._SubParsersAction) -> None:
+    ev = subparsers.add_parser("evaluate", help="evaluate a policy on a split's episodes")
+    ev.add_argument("--dataset", required=True, type=Path)
+    ev.add_argument("--policy", required=True, help=f"one of {', '.join(POLICIES)}")
+    ev.add_argument("--split", default="test", choices=SPLITS)
+    ev.add_argument(
+        "--category",
+        nargs="+",
+        default=None,
+        choices=CATEGORIES,
+        help="room categories (default: all in the dataset)",
+    )
+    ev.add_argument("--episodes", type=int, default=1000)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--horizon", type=int, default=DEFAULT_HORIZON)
+    ev.add_argument("--json", type=Path, default=None, help="write the report here")
+    ev.set_defaults(func=evaluate_command)
+
+    plot = subparsers.add_parser("plot", help="draw an episode strip or a reward map (PNG)")
+    kinds = plot.add_subparsers(dest="plot_command", required=True)
+    episode = kinds.add_parser("episode", help="RGB/depth views along one episode")
+    episode.add_argument("--dataset", required=True, type=Path)
+    episode.add_argument("--policy", default="expert")
+    episode.add_argument("--split", default="test", choices=SPLITS)
+    episode.add_argument("--episode", type=int, default=0, help="index into the split's episodes")
+    episode.add_argument("--seed", type=int, default=0)
+    episode.add_argument("--out", required=True, type=Path)
+    episode.set_defaults(func=plot_episode_command)
+    reward_map = kinds.add_parser("reward-map", help="reward of one object over a floor plan")
+    reward_map.add_argument("--dataset", required=True, type=Path)
+    reward_map.add_argument("--plan", required=True, help="e.g. bathroom/test-000")
+    reward_map.add_argument("--slot", type=int, default=0, help="target object slot")
+    reward_map.add_argument("--out", required=True, type=Path)
+    reward_map.set_defaults(func=plot_reward_map_command)
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    make_policy(args.policy)  # an unknown name fails before the dataset is read
+    bank = load_bank(args.dataset, categories=args.category, splits=[args.split], images=False)
+    report = evaluate(bank, args.policy, args.split, args.episodes, args.seed, args.horizon)
+    print(format_table(report))
+    if args.json is not None:
+        write_json(args.json, report)
+    return 0
+
+
+def write_json(path: Path, content: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(json.dumps(content, indent=2) + "\n")
+    partial.replace(path)
+    print(f"wrote {path}")
+
+
+def episode_strip(
+    dataset_or_bank, policy: str, split: str, episode: int, seed: int, out: Path
+) -> Path:
+    bank = (
+        dataset_or_bank
+        if not isinstance(dataset_or_bank, Path)
+        else load_bank(dataset_or_bank, splits=[split])
+    )
+    pool = select_episodes(bank, split=split)
+    if not 0 <= episode < len(pool):
+        raise ValueError(f"--episode {episode} is out of range: {split} has {len(pool)} episodes")
+    env = BatchedEnv(bank, horizon=DEFAULT_HORIZON, images=False)
+    records = rollout(make_policy(policy), env, pool[[episode]], np.random.SeedSequence(seed))
+    return plot_episode(bank, records, 0, out)
+
+
+def plot_episode_command(args: argparse.Namespace) -> int:
+    path = episode_strip(args.dataset, args.policy, args.split, args.episode, args.seed, args.out)
+    print(f"wrote {path}")
+    return 0
+
+
+def plot_reward_map_command(args: argparse.Namespace) -> int:
+    category, rest = args.plan.split("/") if "/" in args.plan else (args.plan, "")
+    split = rest.rsplit("-", 1)[0]
+    if category not in CATEGORIES or split not in SPLITS:
+        raise ValueError(
+            f"--plan {args.plan!r}: expected <category>/<split>-<index>, e.g. bathroom/test-000"
+        )
+    bank = load_bank(args.dataset, categories=[category], splits=[split], images=False)
+    if args.plan not in bank.plan_names:
+        raise ValueError(
+            f"--plan {args.plan!r} is not in {args.dataset}: it has {', '.join(bank.plan_names)}"
+        )
+    print(f"wrote {plot_reward_map(bank, bank.plan_names.index(args.plan), args.slot, args.out)}")
+    return 0
