@@ -1,0 +1,103 @@
+import json
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from activeview.cli.main import main
+from activeview.envs import ENV_ID
+
+METRICS = {"reward_mean", "reward_std", "recall", "precision", "failure_rate", "episodes",
+           "histogram"}
+
+
+def run(capsys, *argv):
+    code = main(list(map(str, argv)))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_dataset_info_json_and_verify(capsys, tiny_dataset):
+    code, out, _ = run(capsys, "dataset", "info", tiny_dataset, "--json")
+    info = json.loads(out)
+    assert code == 0 and info["complete"] and info["world"] == "tiny"
+    assert set(info["categories"]) == {"bathroom", "kitchen"}
+    assert info["categories"]["kitchen"]["test"]["plans"] == 1
+    code, out, _ = run(capsys, "dataset", "verify", tiny_dataset)
+    assert code == 0 and out.strip().endswith("OK")
+
+
+def test_evaluate_writes_the_report_and_the_oracle_bounds_the_others(capsys, tiny_dataset,
+                                                                     tmp_path):
+    reports = {}
+    for policy in ("random", "expert", "oracle"):
+        path = tmp_path / f"{policy}.json"
+        code, out, _ = run(capsys, "evaluate", "--dataset", tiny_dataset, "--policy", policy,
+                           "--split", "test", "--episodes", 200, "--seed", 3, "--json", path)
+        assert code == 0 and "overall" in out
+        reports[policy] = json.loads(path.read_text())
+    for report in reports.values():
+        assert report["split"] == "test" and set(report["categories"]) == {"bathroom", "kitchen"}
+        assert set(report["overall"]) >= METRICS
+        assert report["overall"]["episodes"] == 200
+        assert sum(report["overall"]["histogram"]["counts"]) == 200
+    oracle = reports["oracle"]["overall"]["reward_mean"]
+    assert oracle > 0
+    assert oracle >= reports["expert"]["overall"]["reward_mean"]
+    assert oracle >= reports["random"]["overall"]["reward_mean"]
+
+
+def test_gymnasium_make_with_a_dataset_directory_passes_check_env(tiny_dataset):
+    env = gymnasium.make(ENV_ID, dataset=str(tiny_dataset), category="kitchen", split="test")
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    assert obs["rgb"].shape == (96, 96, 3) and obs["depth"].shape == (96, 96, 1)
+    assert "pose" in info
+    with pytest.raises(ValueError, match="action"):
+        env.step(7)
+
+
+def test_plots_write_pngs(capsys, tiny_dataset, tmp_path):
+    strip, heat = tmp_path / "strip.png", tmp_path / "map.png"
+    assert run(capsys, "plot", "episode", "--dataset", tiny_dataset, "--out", strip)[0] == 0
+    assert run(capsys, "plot", "reward-map", "--dataset", tiny_dataset, "--plan",
+               "kitchen/test-000", "--slot", 0, "--out", heat)[0] == 0
+    for path in (strip, heat):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["evaluate", "--dataset", "{missing}", "--policy", "expert"], "does not exist: build it"),
+        (["evaluate", "--dataset", "{data}", "--policy", "greedy"], "unknown policy 'greedy'"),
+        (["evaluate", "--dataset", "{data}", "--policy", "expert", "--category", "bedroom"],
+         "unknown category 'bedroom'"),
+        (["dataset", "build", "--world", "{missing}.yaml", "--out", "{missing}"],
+         "does not exist"),
+        (["plot", "reward-map", "--dataset", "{data}", "--plan", "attic/x-0", "--out", "x.png"],
+         "expected <category>/<split>-<index>"),
+    ],
+)
+def test_bad_input_is_one_line_naming_the_fix(capsys, tiny_dataset, tmp_path, argv, message):
+    argv = [a.format(missing=tmp_path / "missing", data=tiny_dataset) for a in argv]
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: ") and message in err
+
+
+def test_oracle_is_at_least_every_other_policy_on_every_episode(tiny_dataset):
+    from activeview.data import load_bank
+    from activeview.envs import BatchedEnv, select_episodes
+    from activeview.evaluation.rollout import rollout
+    from activeview.policies import make_policy
+
+    bank = load_bank(tiny_dataset, splits=["test"], images=False)
+    ids = select_episodes(bank, split="test")
+    returns = {}
+    for name in ("random", "expert", "oracle"):
+        env = BatchedEnv(bank, images=False)
+        returns[name] = rollout(make_policy(name), env, ids, np.random.SeedSequence(0)).reward.sum(1)
+    assert (returns["oracle"] >= returns["expert"] - 1e-5).all()
+    assert (returns["oracle"] >= returns["random"] - 1e-5).all()
