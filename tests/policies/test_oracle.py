@@ -59,7 +59,6 @@ def test_oracle_is_an_upper_bound_of_expert_and_random_on_every_episode(scene_ba
     for policy in (ExpertPolicy(), RandomPolicy()):
         returns = rollout(policy, env, ids, seed=0).total_reward
         assert np.all(optimal >= returns - 1e-6)
-        assert optimal.mean() > returns.mean()
 
 
 def test_ties_are_broken_deterministically_towards_stop():

@@ -44,13 +44,15 @@ def plot_episode(
     height, width = bank.image_size
     panel_width = round(panel_height * width / height)
     n_frames = poses.size
+    # One depth scale for the whole strip, stretched to what this episode actually sees.
+    depth_range = min(max_depth, float(bank.depth[poses].max()))
     fig = Figure(figsize=(n_frames * panel_width / DPI, 2 * panel_height / DPI), dpi=DPI)
     for t, pose in enumerate(poses):
         rgb_ax = fig.add_axes((t / n_frames, 0.5, 1 / n_frames, 0.5))
         depth_ax = fig.add_axes((t / n_frames, 0.0, 1 / n_frames, 0.5))
         rgb_ax.imshow(bank.rgb[pose], aspect="auto", interpolation="nearest")
         depth = np.clip(bank.depth[pose].astype(np.float32), 0.0, max_depth)
-        depth_ax.imshow(depth, cmap="viridis", vmin=0.0, vmax=max_depth, aspect="auto")
+        depth_ax.imshow(depth, cmap="viridis", vmin=0.0, vmax=depth_range, aspect="auto")
         _draw_box(rgb_ax, bank.gt_box[pose, slot], width, height, GT_COLOUR)
         _draw_box(rgb_ax, bank.target_box[pose, slot], width, height, DETECTION_COLOUR, "dashed")
         moved_by = "start" if t == 0 else ACTION_NAMES[records.action[index, t - 1]]
