@@ -16,6 +16,7 @@ from typing import Any
 import torch
 
 from activeview.detection.centernet import CenterNet, CenterNetConfig, CenterNetDetector
+from activeview.world.config import DetectorConfig
 
 BUILTIN_WEIGHTS = Path(__file__).parent / "weights" / "centernet.pt"
 FIT_COMMAND = "activeview detector fit --world configs/world/default.yaml --out {path}"
@@ -93,6 +94,19 @@ def load_builtin_detector(
 ) -> CenterNetDetector:
     """The detector shipped with the package, trained on the default world's training plans."""
     return load_detector(BUILTIN_WEIGHTS, device=device, **detector_options)
+
+
+def detector_from_config(
+    config: DetectorConfig, device: torch.device | str = "cpu"
+) -> CenterNetDetector:
+    """The detector a world config names: ``weights`` is "builtin" or a weights file."""
+    options = {
+        "max_detections": config.max_detections,
+        "score_threshold": config.score_threshold,
+        "batch_size": config.batch_size,
+    }
+    weights = BUILTIN_WEIGHTS if config.weights == "builtin" else Path(config.weights)
+    return load_detector(weights, device=device, **options)
 
 
 def _fix(path: Path) -> str:
