@@ -67,6 +67,24 @@ def test_a_different_world_or_detector_is_refused_on_resume(built, micro_config)
         build_dataset(other, out, workers=1, progress=False)
 
 
+def test_a_different_detector_is_refused_on_resume(built, micro_config, tmp_path):
+    import torch
+
+    from activeview.detection.centernet import CenterNet, CenterNetConfig
+    from activeview.detection.checkpoint import save_detector
+    from activeview.world.catalog import OBJECT_CLASSES
+
+    out, _ = built
+    torch.manual_seed(1)
+    weights = tmp_path / "other.pt"
+    save_detector(CenterNet(CenterNetConfig()), OBJECT_CLASSES, weights, {"note": "other"})
+    other = dataclasses.replace(
+        micro_config, detector=dataclasses.replace(micro_config.detector, weights=str(weights))
+    )
+    with pytest.raises(DatasetError, match="different detector weights"):
+        build_dataset(other, out, workers=1, progress=False)
+
+
 def test_info_counts_per_category_and_split(built):
     out, manifest = built
     info = dataset_info(out)

@@ -151,10 +151,11 @@ class WorldConfig:
             raise ValueError("categories must not repeat")
 
     def scene_hash(self) -> str:
-        """Hash of what decides the rendered views and rewards (not the name or batch size)."""
+        """Hash of what decides the views and rewards; the detector counts by its own checksum."""
         content = dataclasses.asdict(self)
         content.pop("name")
-        content["detector"].pop("batch_size")
+        for key in ("weights", "batch_size"):
+            content["detector"].pop(key)
         return stable_hash(content)
 
 
