@@ -219,7 +219,7 @@ class CenterNetDetector:
         max_detections: int = 32,
         score_threshold: float = 0.05,
         device: torch.device | str = "cpu",
-        batch_size: int = 256,
+        batch_size: int = 64,  # faster than 256 on 2 CPU cores: the activations stay in cache
     ) -> None:
         if len(class_names) != model.config.n_classes:
             raise ValueError(

@@ -60,7 +60,7 @@ def read_card(weights: Path) -> dict[str, Any]:
 
 
 def load_detector(
-    path: Path, device: torch.device | str = "cpu", verify: bool = True, **detector_options: Any
+    path: Path, device: torch.device | str = "cpu", **detector_options: Any
 ) -> CenterNetDetector:
     """A frozen detector from a weights file, checked against the sha256 of its card.
 
@@ -69,14 +69,12 @@ def load_detector(
     path = Path(path)
     if not path.is_file():
         raise DetectorWeightsError(f"detector weights {path} are missing: {_fix(path)}")
-    checksum = file_sha256(path)
-    if verify:
-        expected = read_card(path)["sha256"]
-        if checksum != expected:
-            raise DetectorWeightsError(
-                f"detector weights {path} have sha256 {checksum[:12]}..., their card says "
-                f"{expected[:12]}... (corrupt or replaced): {_fix(path)}"
-            )
+    checksum, expected = file_sha256(path), read_card(path)["sha256"]
+    if checksum != expected:
+        raise DetectorWeightsError(
+            f"detector weights {path} have sha256 {checksum[:12]}..., their card says "
+            f"{expected[:12]}... (corrupt or replaced): {_fix(path)}"
+        )
     payload = torch.load(path, map_location="cpu", weights_only=True)
     config = CenterNetConfig(**{**payload["config"], "widths": tuple(payload["config"]["widths"])})
     model = CenterNet(config)

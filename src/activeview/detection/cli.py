@@ -36,7 +36,7 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     fit = commands.add_parser("fit", help="train CenterNet on renders of the training plans")
     fit.add_argument("--world", default=DEFAULT_WORLD, help="world YAML (default: %(default)s)")
     fit.add_argument("--out", type=Path, default=BUILTIN_WEIGHTS, help="weights file to write")
-    fit.add_argument("--views", type=int, default=24_000, help="training views")
+    fit.add_argument("--views", type=int, default=48_000, help="training views")
     fit.add_argument("--eval-views", type=int, default=2_000, help="views per evaluation split")
     fit.add_argument("--epochs", type=int, default=TRAIN.epochs)
     fit.add_argument("--batch-size", type=int, default=TRAIN.batch_size)
@@ -60,12 +60,12 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
 
 
 def fit_command(args: argparse.Namespace) -> int:
-    """Render training views, train, score the held-out splits and write weights plus card."""
+    """Render training views, train, score val and test plans, write the weights and their card."""
     _set_threads(args.threads)
     world = load_world_config(args.world)
     config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed)
     train = render_detection_samples(world, "train", args.views, seed=args.seed)
-    result = fit_detector(train, CenterNetConfig(n_classes=len(OBJECT_CLASSES)), config)
+    result = fit_detector(train, CenterNetConfig(), config)
     detector = CenterNetDetector(result.model, OBJECT_CLASSES, checksum="unsaved")
     metrics = _evaluate_splits(detector, world, ("val", "test"), args.eval_views, args.seed + 1)
     card = {

@@ -43,7 +43,7 @@ class DetectionSamples:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    epochs: int = 30
+    epochs: int = 8
     batch_size: int = 64
     lr: float = 4e-3
     weight_decay: float = 1e-4
@@ -60,28 +60,38 @@ class FitResult:
     history: list[dict[str, float]] = field(default_factory=list)  # mean losses per epoch
 
 
-def augment(
-    images: Tensor, boxes: Tensor, labels: Tensor, config: TrainConfig, generator: torch.Generator
-) -> tuple[Tensor, Tensor]:
-    """Per-image colour jitter and horizontal flip of ``(B, 3, H, W)`` images in ``[0, 1]``."""
-    batch = images.shape[0]
+def colour_jitter(images: Tensor, strength: float, generator: torch.Generator) -> Tensor:
+    """Random per-image brightness, contrast and saturation of ``(B, 3, H, W)`` in ``[0, 1]``."""
 
     def factor() -> Tensor:
-        u = torch.rand(batch, 1, 1, 1, generator=generator)
-        return 1 + config.jitter * (2 * u - 1)
+        u = torch.rand(images.shape[0], 1, 1, 1, generator=generator)
+        return 1 + strength * (2 * u - 1)
 
     images = images * factor()
     mean = images.mean(dim=(1, 2, 3), keepdim=True)
     images = (images - mean) * factor() + mean
     gray = images.mean(dim=1, keepdim=True)
-    images = ((images - gray) * factor() + gray).clamp(0.0, 1.0)
+    return ((images - gray) * factor() + gray).clamp(0.0, 1.0)
 
+
+def horizontal_flip(
+    images: Tensor, boxes: Tensor, labels: Tensor, generator: torch.Generator
+) -> tuple[Tensor, Tensor]:
+    """Mirror a random half of the images and their boxes (padding boxes stay all-zero)."""
+    flip = torch.rand(images.shape[0], generator=generator) < 0.5
+    images = torch.where(flip[:, None, None, None], images.flip(-1), images)
+    x0, y0, x1, y1 = boxes.unbind(-1)
+    mirrored = torch.stack([1 - x1, y0, 1 - x0, y1], dim=-1)
+    return images, torch.where((flip[:, None] & (labels >= 0))[..., None], mirrored, boxes)
+
+
+def augment(
+    images: Tensor, boxes: Tensor, labels: Tensor, config: TrainConfig, generator: torch.Generator
+) -> tuple[Tensor, Tensor]:
+    """Colour jitter, then an optional horizontal flip, of a training batch."""
+    images = colour_jitter(images, config.jitter, generator)
     if config.flip:
-        flip = torch.rand(batch, generator=generator) < 0.5
-        images = torch.where(flip[:, None, None, None], images.flip(-1), images)
-        x0, y0, x1, y1 = boxes.unbind(-1)
-        mirrored = torch.stack([1 - x1, y0, 1 - x0, y1], dim=-1)
-        boxes = torch.where((flip[:, None] & (labels >= 0))[..., None], mirrored, boxes)
+        images, boxes = horizontal_flip(images, boxes, labels, generator)
     return images, boxes
 
 
