@@ -33,9 +33,7 @@ def render_detection_samples(
     if not plans:
         raise ValueError(f"world {world.name!r} has no {split} floor plans: raise splits.{split}")
     rng = np.random.default_rng(seed)
-    counts = np.full(len(plans), n_views // len(plans)) + (
-        np.arange(len(plans)) < n_views % len(plans)
-    )
+    counts = [len(part) for part in np.array_split(np.arange(n_views), len(plans))]
     n_slots = max(len(plan.targets) for plan in plans)
     images, boxes, labels = [], [], []
     with Renderer(world.camera, max_targets=n_slots) as renderer:

@@ -43,6 +43,8 @@ class DetectionSamples:
 
 @dataclass(frozen=True)
 class TrainConfig:
+    """Optimisation and augmentation; the defaults trained the shipped weights."""
+
     epochs: int = 8
     batch_size: int = 64
     lr: float = 4e-3
@@ -55,9 +57,11 @@ class TrainConfig:
 
 @dataclass
 class FitResult:
+    """The trained model (eval mode), the training wall time and the per-epoch mean losses."""
+
     model: CenterNet
     seconds: float
-    history: list[dict[str, float]] = field(default_factory=list)  # mean losses per epoch
+    history: list[dict[str, float]] = field(default_factory=list)
 
 
 def colour_jitter(images: Tensor, strength: float, generator: torch.Generator) -> Tensor:
