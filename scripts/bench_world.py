@@ -20,8 +20,9 @@ import gymnasium
 import numpy as np
 
 from activeview.data import load_bank
-from activeview.data.build import build_dataset, build_floorplan, load_world_detector
+from activeview.data.build import build_dataset, build_floorplan
 from activeview.data.storage import write_plan
+from activeview.detection.checkpoint import detector_from_config
 from activeview.envs import ENV_ID, BatchedEnv
 from activeview.world.config import SplitSizes, load_world_config
 from activeview.world.floorplan import generate_floorplan
@@ -45,7 +46,7 @@ def bench_build(config) -> tuple[float, int]:
     import torch
 
     torch.set_num_threads(1)
-    detector = load_world_detector(config.detector)
+    detector = detector_from_config(config.detector)
     with Renderer(config.camera) as renderer, tempfile.TemporaryDirectory() as tmp:
         one = dataclasses.replace(
             config, categories=("living_room",), splits=SplitSizes(train=1, val=0, test=0)

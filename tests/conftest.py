@@ -7,7 +7,8 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
-from activeview.data.bank import CONFIDENT_SCORE, Episodes, SceneBank
+from activeview.data.bank import Episodes, SceneBank
+from activeview.detection.reward import CONFIDENT_SCORE
 from activeview.world.catalog import CATEGORIES, CATEGORY_TARGETS, OBJECT_CLASSES
 
 # --- Synthetic scene bank (tests/envs, tests/policies, tests/evaluation) -----------------------

@@ -8,8 +8,15 @@ from gymnasium.utils.env_checker import check_env
 from activeview.cli.main import main
 from activeview.envs import ENV_ID
 
-METRICS = {"reward_mean", "reward_std", "recall", "precision", "failure_rate", "episodes",
-           "histogram"}
+METRICS = {
+    "reward_mean",
+    "reward_std",
+    "recall",
+    "precision",
+    "failure_rate",
+    "episodes",
+    "histogram",
+}
 
 
 def run(capsys, *argv):
@@ -28,13 +35,28 @@ def test_dataset_info_json_and_verify(capsys, tiny_dataset):
     assert code == 0 and out.strip().endswith("OK")
 
 
-def test_evaluate_writes_the_report_and_the_oracle_bounds_the_others(capsys, tiny_dataset,
-                                                                     tmp_path):
+def test_evaluate_writes_the_report_and_the_oracle_bounds_the_others(
+    capsys, tiny_dataset, tmp_path
+):
     reports = {}
     for policy in ("random", "expert", "oracle"):
         path = tmp_path / f"{policy}.json"
-        code, out, _ = run(capsys, "evaluate", "--dataset", tiny_dataset, "--policy", policy,
-                           "--split", "test", "--episodes", 200, "--seed", 3, "--json", path)
+        code, out, _ = run(
+            capsys,
+            "evaluate",
+            "--dataset",
+            tiny_dataset,
+            "--policy",
+            policy,
+            "--split",
+            "test",
+            "--episodes",
+            200,
+            "--seed",
+            3,
+            "--json",
+            path,
+        )
         assert code == 0 and "overall" in out
         reports[policy] = json.loads(path.read_text())
     for report in reports.values():
@@ -61,8 +83,22 @@ def test_gymnasium_make_with_a_dataset_directory_passes_check_env(tiny_dataset):
 def test_plots_write_pngs(capsys, tiny_dataset, tmp_path):
     strip, heat = tmp_path / "strip.png", tmp_path / "map.png"
     assert run(capsys, "plot", "episode", "--dataset", tiny_dataset, "--out", strip)[0] == 0
-    assert run(capsys, "plot", "reward-map", "--dataset", tiny_dataset, "--plan",
-               "kitchen/test-000", "--slot", 0, "--out", heat)[0] == 0
+    assert (
+        run(
+            capsys,
+            "plot",
+            "reward-map",
+            "--dataset",
+            tiny_dataset,
+            "--plan",
+            "kitchen/test-000",
+            "--slot",
+            0,
+            "--out",
+            heat,
+        )[0]
+        == 0
+    )
     for path in (strip, heat):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -72,12 +108,15 @@ def test_plots_write_pngs(capsys, tiny_dataset, tmp_path):
     [
         (["evaluate", "--dataset", "{missing}", "--policy", "expert"], "does not exist: build it"),
         (["evaluate", "--dataset", "{data}", "--policy", "greedy"], "unknown policy 'greedy'"),
-        (["evaluate", "--dataset", "{data}", "--policy", "expert", "--category", "bedroom"],
-         "unknown category 'bedroom'"),
-        (["dataset", "build", "--world", "{missing}.yaml", "--out", "{missing}"],
-         "does not exist"),
-        (["plot", "reward-map", "--dataset", "{data}", "--plan", "attic/x-0", "--out", "x.png"],
-         "expected <category>/<split>-<index>"),
+        (
+            ["evaluate", "--dataset", "{data}", "--policy", "expert", "--category", "bedroom"],
+            "unknown category 'bedroom'",
+        ),
+        (["dataset", "build", "--world", "{missing}.yaml", "--out", "{missing}"], "does not exist"),
+        (
+            ["plot", "reward-map", "--dataset", "{data}", "--plan", "attic/x-0", "--out", "x.png"],
+            "expected <category>/<split>-<index>",
+        ),
     ],
 )
 def test_bad_input_is_one_line_naming_the_fix(capsys, tiny_dataset, tmp_path, argv, message):
@@ -98,6 +137,7 @@ def test_oracle_is_at_least_every_other_policy_on_every_episode(tiny_dataset):
     returns = {}
     for name in ("random", "expert", "oracle"):
         env = BatchedEnv(bank, images=False)
-        returns[name] = rollout(make_policy(name), env, ids, np.random.SeedSequence(0)).reward.sum(1)
+        records = rollout(make_policy(name), env, ids, np.random.SeedSequence(0))
+        returns[name] = records.reward.sum(axis=1)
     assert (returns["oracle"] >= returns["expert"] - 1e-5).all()
     assert (returns["oracle"] >= returns["random"] - 1e-5).all()

@@ -11,9 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Detections with at least this score count for recall and precision (the README defines both).
-CONFIDENT_SCORE = 0.5
-
 
 @dataclass(frozen=True)
 class Episodes:

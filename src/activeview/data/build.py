@@ -27,29 +27,17 @@ from activeview.data.storage import (
     write_manifest,
     write_plan,
 )
+from activeview.detection.checkpoint import detector_from_config
 from activeview.detection.interface import Detector
 from activeview.detection.reward import reward_table
 from activeview.world.annotate import annotate
 from activeview.world.catalog import OBJECT_CLASSES
-from activeview.world.config import DetectorConfig, WorldConfig
+from activeview.world.config import WorldConfig
 from activeview.world.floorplan import generate_floorplan, plan_ids
 from activeview.world.grid import build_pose_graph
 from activeview.world.renderer import Renderer
 
 RENDER_CHUNK = 256  # views rendered, annotated and detected together
-
-
-def load_world_detector(config: DetectorConfig) -> Detector:
-    from activeview.detection.checkpoint import load_builtin_detector, load_detector
-
-    options = dict(
-        max_detections=config.max_detections,
-        score_threshold=config.score_threshold,
-        batch_size=config.batch_size,
-    )
-    if config.weights == "builtin":
-        return load_builtin_detector(**options)
-    return load_detector(Path(config.weights), **options)
 
 
 def plan_name(category: str, split: str, index: int) -> str:
@@ -149,7 +137,7 @@ def _init_worker(config: WorldConfig) -> None:
 
     torch.set_num_threads(1)
     _worker["renderer"] = Renderer(config.camera)
-    _worker["detector"] = load_world_detector(config.detector)
+    _worker["detector"] = detector_from_config(config.detector)
 
 
 def _run_job(job: _Job) -> tuple[str, int, float]:
@@ -192,7 +180,7 @@ def build_dataset(
     if not 0 <= index < count:
         raise ValueError(f"shard {index}/{count} is invalid: use --shard I/N with 0 <= I < N")
     out.mkdir(parents=True, exist_ok=True)
-    detector_checksum = load_world_detector(config.detector).checksum
+    detector_checksum = detector_from_config(config.detector).checksum
     plans = plan_ids(config)
     mine = plans[index::count]
     todo = []

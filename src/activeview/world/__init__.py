@@ -1,0 +1,1 @@
+"""The embedded procedural world: floor plans, the pose grid and the renderer."""
