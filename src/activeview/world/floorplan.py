@@ -171,11 +171,13 @@ def _transform(part: fx.Part, x: float, y: float, z: float, quarter: int) -> fx.
     return fx.Part(part.shape, lo, hi, part.color, part.color2, part.pattern, part.pattern_scale)
 
 
-def _room_shell(rng: np.random.Generator, width: float, depth: float, height: float, config):
+def _room_shell(
+    rng: np.random.Generator, width: float, depth: float, height: float, config: WorldConfig
+):
     """Floor, ceiling, walls, an optional L-shape notch and partition: instance-0 primitives."""
-    floor_color = fx._pick(rng, fx.WOODS + [(0.6, 0.6, 0.58), (0.45, 0.4, 0.38), (0.3, 0.32, 0.4)])
+    floor_color = fx.pick(rng, fx.WOODS + [(0.6, 0.6, 0.58), (0.45, 0.4, 0.38), (0.3, 0.32, 0.4)])
     floor_pattern = int(rng.choice([WOOD, CHECKER, NOISE, PLAIN, STRIPES]))
-    wall_color = fx._pick(rng, fx.WHITES + [(0.8, 0.75, 0.6), (0.6, 0.7, 0.75), (0.75, 0.6, 0.55)])
+    wall_color = fx.pick(rng, fx.WHITES + [(0.8, 0.75, 0.6), (0.6, 0.7, 0.75), (0.75, 0.6, 0.55)])
     wall_pattern = int(rng.choice([PLAIN, PLAIN, STRIPES, NOISE]))
     t = WALL_THICKNESS
     shell = [
@@ -209,7 +211,7 @@ def _room_shell(rng: np.random.Generator, width: float, depth: float, height: fl
         )
         solids.append((lo2[0], lo2[1], hi2[0], hi2[1]))
     primitives = [
-        Primitive("box", lo, hi, color, fx._shade(color, 0.75), pattern, scale, 0)
+        Primitive("box", lo, hi, color, fx.shade(color, 0.75), pattern, scale, 0)
         for lo, hi, color, pattern, scale in shell
     ]
     return primitives, solids
@@ -237,7 +239,7 @@ def _clutter(layout: _Layout, amount: float) -> None:
         elif kind == "pillar":
             r = rng.uniform(0.15, 0.25)
             template = fx.Template(
-                (fx._box((-r, -r, 0), (r, r, 2.6), fx._pick(rng, fx.WHITES), shape="cylinder"),)
+                (fx.box((-r, -r, 0), (r, r, 2.6), fx.pick(rng, fx.WHITES), shape="cylinder"),)
             )
         else:
             template = fx.cabinet(
@@ -341,7 +343,7 @@ RECIPES: dict[str, Callable[[_Layout, str], None]] = {
 def _lighting(rng: np.random.Generator, width: float, depth: float, height: float) -> Lighting:
     direction = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), rng.uniform(0.6, 1.0)])
     direction /= np.linalg.norm(direction)
-    tint = fx._jitter(rng, (1.0, 0.96, 0.9), 0.06)
+    tint = fx.jitter(rng, (1.0, 0.96, 0.9), 0.06)
     lamp = (rng.uniform(0.3, 0.7) * width, rng.uniform(0.3, 0.7) * depth, height - 0.1)
     return Lighting(
         direction=tuple(direction.tolist()),

@@ -39,20 +39,20 @@ class Template:
         return lo, hi
 
 
-def _jitter(rng: np.random.Generator, base: Color, amount: float = 0.08) -> Color:
+def jitter(rng: np.random.Generator, base: Color, amount: float = 0.08) -> Color:
     return tuple(np.clip(np.asarray(base) + rng.uniform(-amount, amount, 3), 0.0, 1.0).tolist())
 
 
-def _pick(rng: np.random.Generator, palette: list[Color], amount: float = 0.06) -> Color:
-    return _jitter(rng, palette[int(rng.integers(len(palette)))], amount)
+def pick(rng: np.random.Generator, palette: list[Color], amount: float = 0.06) -> Color:
+    return jitter(rng, palette[int(rng.integers(len(palette)))], amount)
 
 
-def _shade(color: Color, factor: float) -> Color:
+def shade(color: Color, factor: float) -> Color:
     return tuple(np.clip(np.asarray(color) * factor, 0.0, 1.0).tolist())
 
 
-def _box(lo, hi, color, color2=None, pattern=PLAIN, scale=4.0, shape="box") -> Part:
-    return Part(shape, tuple(lo), tuple(hi), color, color2 or _shade(color, 0.8), pattern, scale)
+def box(lo, hi, color, color2=None, pattern=PLAIN, scale=4.0, shape="box") -> Part:
+    return Part(shape, tuple(lo), tuple(hi), color, color2 or shade(color, 0.8), pattern, scale)
 
 
 def _surface_pattern(rng: np.random.Generator) -> tuple[int, float]:
@@ -79,54 +79,52 @@ DARK = (0.05, 0.05, 0.07)
 
 
 def toilet(rng: np.random.Generator) -> Template:
-    c = _pick(rng, WHITES)
+    c = pick(rng, WHITES)
     w, d = rng.uniform(0.38, 0.46), rng.uniform(0.62, 0.72)
     y0 = -d / 2
     return Template(
         (
-            _box((-w * 0.35, y0 + 0.2, 0), (w * 0.35, d / 2 - 0.05, 0.32), c),
-            _box((-w / 2, y0 + 0.18, 0.32), (w / 2, d / 2, 0.42), c, shape="cylinder"),
-            _box((-w * 0.45, y0 + 0.2, 0.41), (w * 0.45, d / 2 - 0.04, 0.44), _shade(c, 0.85)),
-            _box((-w / 2, y0, 0.3), (w / 2, y0 + 0.2, 0.8), c),
+            box((-w * 0.35, y0 + 0.2, 0), (w * 0.35, d / 2 - 0.05, 0.32), c),
+            box((-w / 2, y0 + 0.18, 0.32), (w / 2, d / 2, 0.42), c, shape="cylinder"),
+            box((-w * 0.45, y0 + 0.2, 0.41), (w * 0.45, d / 2 - 0.04, 0.44), shade(c, 0.85)),
+            box((-w / 2, y0, 0.3), (w / 2, y0 + 0.2, 0.8), c),
         )
     )
 
 
 def sink(rng: np.random.Generator) -> Template:
-    cabinet = _pick(rng, WOODS + WHITES)
-    basin = _pick(rng, WHITES)
+    cabinet = pick(rng, WOODS + WHITES)
+    basin = pick(rng, WHITES)
     w, d = rng.uniform(0.6, 0.95), rng.uniform(0.5, 0.6)
     pattern, scale = _surface_pattern(rng)
-    metal = _pick(rng, METALS)
+    metal = pick(rng, METALS)
     return Template(
         (
-            _box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.82), cabinet, pattern=pattern, scale=scale),
-            _box((-w * 0.38, -d * 0.35, 0.82), (w * 0.38, d * 0.35, 0.9), basin, shape="cylinder"),
-            _box((-w * 0.3, -d * 0.27, 0.88), (w * 0.3, d * 0.27, 0.905), (0.45, 0.5, 0.55)),
-            _box(
-                (-0.03, -d / 2 + 0.02, 0.82), (0.03, -d / 2 + 0.08, 1.05), metal, shape="cylinder"
-            ),
-            _box((-0.03, -d / 2 + 0.05, 0.99), (0.03, -d * 0.1, 1.04), metal),
+            box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.82), cabinet, pattern=pattern, scale=scale),
+            box((-w * 0.38, -d * 0.35, 0.82), (w * 0.38, d * 0.35, 0.9), basin, shape="cylinder"),
+            box((-w * 0.3, -d * 0.27, 0.88), (w * 0.3, d * 0.27, 0.905), (0.45, 0.5, 0.55)),
+            box((-0.03, -d / 2 + 0.02, 0.82), (0.03, -d / 2 + 0.08, 1.05), metal, shape="cylinder"),
+            box((-0.03, -d / 2 + 0.05, 0.99), (0.03, -d * 0.1, 1.04), metal),
         )
     )
 
 
 def bathtub(rng: np.random.Generator) -> Template:
-    c = _pick(rng, WHITES)
+    c = pick(rng, WHITES)
     w, d, h = rng.uniform(1.5, 1.75), rng.uniform(0.7, 0.8), rng.uniform(0.5, 0.6)
-    water = _jitter(rng, (0.55, 0.7, 0.8), 0.1)
+    water = jitter(rng, (0.55, 0.7, 0.8), 0.1)
     return Template(
         (
-            _box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), c),
-            _box(
+            box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), c),
+            box(
                 (-w / 2 + 0.08, -d / 2 + 0.08, h - 0.01),
                 (w / 2 - 0.08, d / 2 - 0.08, h + 0.005),
                 water,
             ),
-            _box(
+            box(
                 (-w / 2 + 0.02, -0.04, h),
                 (-w / 2 + 0.1, 0.04, h + 0.2),
-                _pick(rng, METALS),
+                pick(rng, METALS),
                 shape="cylinder",
             ),
         )
@@ -134,46 +132,46 @@ def bathtub(rng: np.random.Generator) -> Template:
 
 
 def bed(rng: np.random.Generator) -> Template:
-    frame = _pick(rng, WOODS)
+    frame = pick(rng, WOODS)
     w, d = rng.uniform(1.3, 1.8), rng.uniform(1.95, 2.1)
-    sheet = _pick(rng, WHITES)
-    blanket = _pick(rng, FABRICS)
+    sheet = pick(rng, WHITES)
+    blanket = pick(rng, FABRICS)
     pattern, scale = _surface_pattern(rng)
-    pillow = _pick(rng, WHITES + FABRICS)
+    pillow = pick(rng, WHITES + FABRICS)
     head = rng.uniform(0.8, 1.15)
     parts = [
-        _box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.3), frame, pattern=WOOD, scale=6.0),
-        _box((-w / 2 + 0.03, -d / 2 + 0.05, 0.3), (w / 2 - 0.03, d / 2, 0.52), sheet),
-        _box(
+        box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.3), frame, pattern=WOOD, scale=6.0),
+        box((-w / 2 + 0.03, -d / 2 + 0.05, 0.3), (w / 2 - 0.03, d / 2, 0.52), sheet),
+        box(
             (-w / 2, -d / 2 + 0.6, 0.5),
             (w / 2, d / 2 + 0.01, 0.56),
             blanket,
             pattern=pattern,
             scale=scale,
         ),
-        _box((-w / 2, -d / 2 - 0.06, 0), (w / 2, -d / 2, head), frame, pattern=WOOD, scale=6.0),
+        box((-w / 2, -d / 2 - 0.06, 0), (w / 2, -d / 2, head), frame, pattern=WOOD, scale=6.0),
     ]
     for x in (-w / 4, w / 4) if w > 1.4 else (0.0,):
-        parts.append(_box((x - 0.28, -d / 2 + 0.08, 0.52), (x + 0.28, -d / 2 + 0.45, 0.64), pillow))
+        parts.append(box((x - 0.28, -d / 2 + 0.08, 0.52), (x + 0.28, -d / 2 + 0.45, 0.64), pillow))
     return Template(tuple(parts))
 
 
 def lamp(rng: np.random.Generator, tall: bool = True) -> Template:
-    metal = _pick(rng, METALS)
-    shade = _pick(rng, BRIGHTS)
+    metal = pick(rng, METALS)
+    shade = pick(rng, BRIGHTS)
     height = rng.uniform(1.35, 1.7) if tall else rng.uniform(0.38, 0.5)
     radius = rng.uniform(0.18, 0.26) if tall else rng.uniform(0.11, 0.15)
     shade_h = radius * rng.uniform(1.0, 1.4)
     return Template(
         (
-            _box(
+            box(
                 (-radius * 0.7, -radius * 0.7, 0),
                 (radius * 0.7, radius * 0.7, 0.04),
                 metal,
                 shape="cylinder",
             ),
-            _box((-0.02, -0.02, 0.04), (0.02, 0.02, height - shade_h), metal, shape="cylinder"),
-            _box(
+            box((-0.02, -0.02, 0.04), (0.02, 0.02, height - shade_h), metal, shape="cylinder"),
+            box(
                 (-radius, -radius, height - shade_h),
                 (radius, radius, height),
                 shade,
@@ -185,16 +183,16 @@ def lamp(rng: np.random.Generator, tall: bool = True) -> Template:
 
 
 def laptop(rng: np.random.Generator) -> Template:
-    body = _pick(rng, METALS)
+    body = pick(rng, METALS)
     w, d = rng.uniform(0.3, 0.38), rng.uniform(0.22, 0.26)
     screen_h = d * rng.uniform(0.9, 1.0)
-    glow = _jitter(rng, (0.25, 0.45, 0.75), 0.15)
+    glow = jitter(rng, (0.25, 0.45, 0.75), 0.15)
     return Template(
         (
-            _box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.02), body),
-            _box((-w / 2 + 0.03, -d / 2 + 0.04, 0.02), (w / 2 - 0.03, d * 0.1, 0.024), DARK),
-            _box((-w / 2, -d / 2, 0.02), (w / 2, -d / 2 + 0.015, 0.02 + screen_h), body),
-            _box(
+            box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.02), body),
+            box((-w / 2 + 0.03, -d / 2 + 0.04, 0.02), (w / 2 - 0.03, d * 0.1, 0.024), DARK),
+            box((-w / 2, -d / 2, 0.02), (w / 2, -d / 2 + 0.015, 0.02 + screen_h), body),
+            box(
                 (-w / 2 + 0.015, -d / 2 + 0.015, 0.035),
                 (w / 2 - 0.015, -d / 2 + 0.02, screen_h),
                 glow,
@@ -205,18 +203,18 @@ def laptop(rng: np.random.Generator) -> Template:
 
 
 def fridge(rng: np.random.Generator) -> Template:
-    c = _pick(rng, WHITES + METALS[:2])
+    c = pick(rng, WHITES + METALS[:2])
     w, d, h = rng.uniform(0.65, 0.85), rng.uniform(0.65, 0.75), rng.uniform(1.7, 1.95)
     split = h * rng.uniform(0.55, 0.68)
-    handle = _pick(rng, METALS[2:])
+    handle = pick(rng, METALS[2:])
     return Template(
         (
-            _box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), c),
-            _box((-w / 2, d / 2, split - 0.01), (w / 2, d / 2 + 0.005, split + 0.01), DARK),
-            _box(
+            box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), c),
+            box((-w / 2, d / 2, split - 0.01), (w / 2, d / 2 + 0.005, split + 0.01), DARK),
+            box(
                 (w / 2 - 0.1, d / 2, split + 0.1), (w / 2 - 0.07, d / 2 + 0.04, split + 0.5), handle
             ),
-            _box(
+            box(
                 (w / 2 - 0.1, d / 2, split - 0.4), (w / 2 - 0.07, d / 2 + 0.04, split - 0.1), handle
             ),
         )
@@ -224,16 +222,16 @@ def fridge(rng: np.random.Generator) -> Template:
 
 
 def microwave(rng: np.random.Generator) -> Template:
-    c = _pick(rng, WHITES + METALS)
+    c = pick(rng, WHITES + METALS)
     w, d, h = rng.uniform(0.45, 0.55), rng.uniform(0.33, 0.4), rng.uniform(0.27, 0.32)
     return Template(
         (
-            _box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), c),
-            _box((-w / 2 + 0.03, d / 2, 0.04), (w / 2 - 0.14, d / 2 + 0.005, h - 0.04), DARK),
-            _box(
+            box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), c),
+            box((-w / 2 + 0.03, d / 2, 0.04), (w / 2 - 0.14, d / 2 + 0.005, h - 0.04), DARK),
+            box(
                 (w / 2 - 0.12, d / 2, 0.04),
                 (w / 2 - 0.03, d / 2 + 0.005, h - 0.04),
-                _shade(c, 0.6),
+                shade(c, 0.6),
                 pattern=STRIPES,
                 scale=30.0,
             ),
@@ -242,18 +240,18 @@ def microwave(rng: np.random.Generator) -> Template:
 
 
 def stove(rng: np.random.Generator) -> Template:
-    c = _pick(rng, WHITES + METALS)
+    c = pick(rng, WHITES + METALS)
     w, d = rng.uniform(0.58, 0.76), 0.6
     parts = [
-        _box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.88), c),
-        _box((-w / 2, -d / 2, 0.88), (w / 2, d / 2, 0.9), DARK),
-        _box((-w / 2 + 0.06, d / 2, 0.15), (w / 2 - 0.06, d / 2 + 0.005, 0.65), DARK),
-        _box((-w / 2 + 0.06, d / 2, 0.7), (w / 2 - 0.06, d / 2 + 0.01, 0.72), _pick(rng, METALS)),
+        box((-w / 2, -d / 2, 0), (w / 2, d / 2, 0.88), c),
+        box((-w / 2, -d / 2, 0.88), (w / 2, d / 2, 0.9), DARK),
+        box((-w / 2 + 0.06, d / 2, 0.15), (w / 2 - 0.06, d / 2 + 0.005, 0.65), DARK),
+        box((-w / 2 + 0.06, d / 2, 0.7), (w / 2 - 0.06, d / 2 + 0.01, 0.72), pick(rng, METALS)),
     ]
     for x in (-w / 4, w / 4):
         for y in (-d / 4, d / 4):
             parts.append(
-                _box(
+                box(
                     (x - 0.09, y - 0.09, 0.9),
                     (x + 0.09, y + 0.09, 0.915),
                     (0.35, 0.35, 0.38),
@@ -264,33 +262,33 @@ def stove(rng: np.random.Generator) -> Template:
 
 
 def _seat(rng: np.random.Generator, width: float) -> Template:
-    fabric = _pick(rng, FABRICS)
+    fabric = pick(rng, FABRICS)
     pattern, scale = _surface_pattern(rng)
     d = rng.uniform(0.8, 0.95)
     arm = 0.16
     back_h = rng.uniform(0.75, 0.9)
-    legs = _pick(rng, WOODS)
-    cushion = _shade(fabric, 1.15)
+    legs = pick(rng, WOODS)
+    cushion = shade(fabric, 1.15)
     return Template(
         (
-            _box((-width / 2, -d / 2, 0.0), (width / 2, d / 2, 0.1), legs),
-            _box(
+            box((-width / 2, -d / 2, 0.0), (width / 2, d / 2, 0.1), legs),
+            box(
                 (-width / 2, -d / 2, 0.1),
                 (width / 2, d / 2, 0.42),
                 fabric,
                 pattern=pattern,
                 scale=scale,
             ),
-            _box((-width / 2 + arm, -d / 2 + 0.2, 0.42), (width / 2 - arm, d / 2, 0.5), cushion),
-            _box(
+            box((-width / 2 + arm, -d / 2 + 0.2, 0.42), (width / 2 - arm, d / 2, 0.5), cushion),
+            box(
                 (-width / 2, -d / 2, 0.42),
                 (width / 2, -d / 2 + 0.2, back_h),
                 fabric,
                 pattern=pattern,
                 scale=scale,
             ),
-            _box((-width / 2, -d / 2, 0.42), (-width / 2 + arm, d / 2, 0.62), fabric),
-            _box((width / 2 - arm, -d / 2, 0.42), (width / 2, d / 2, 0.62), fabric),
+            box((-width / 2, -d / 2, 0.42), (-width / 2 + arm, d / 2, 0.62), fabric),
+            box((width / 2 - arm, -d / 2, 0.42), (width / 2, d / 2, 0.62), fabric),
         )
     )
 
@@ -304,17 +302,17 @@ def armchair(rng: np.random.Generator) -> Template:
 
 
 def television(rng: np.random.Generator) -> Template:
-    frame = _pick(rng, [DARK, (0.2, 0.2, 0.22), (0.6, 0.6, 0.62)])
+    frame = pick(rng, [DARK, (0.2, 0.2, 0.22), (0.6, 0.6, 0.62)])
     w = rng.uniform(0.9, 1.35)
     h = w * rng.uniform(0.56, 0.62)
-    glow = _jitter(rng, (0.2, 0.35, 0.6), 0.2)
+    glow = jitter(rng, (0.2, 0.35, 0.6), 0.2)
     pattern = int(rng.choice([EMISSIVE, PLAIN]))
     return Template(
         (
-            _box((-0.15, -0.12, 0), (0.15, 0.12, 0.03), frame),
-            _box((-0.03, -0.03, 0.03), (0.03, 0.03, 0.1), frame),
-            _box((-w / 2, -0.03, 0.1), (w / 2, 0.03, 0.1 + h), frame),
-            _box(
+            box((-0.15, -0.12, 0), (0.15, 0.12, 0.03), frame),
+            box((-0.03, -0.03, 0.03), (0.03, 0.03, 0.1), frame),
+            box((-w / 2, -0.03, 0.1), (w / 2, 0.03, 0.1 + h), frame),
+            box(
                 (-w / 2 + 0.03, 0.03, 0.13),
                 (w / 2 - 0.03, 0.035, 0.07 + h),
                 glow if pattern == EMISSIVE else DARK,
@@ -325,19 +323,19 @@ def television(rng: np.random.Generator) -> Template:
 
 
 def plant(rng: np.random.Generator, small: bool = False) -> Template:
-    pot = _pick(rng, POTS)
-    leaf = _pick(rng, GREENS)
+    pot = pick(rng, POTS)
+    leaf = pick(rng, GREENS)
     scale = rng.uniform(0.35, 0.5) if small else rng.uniform(0.8, 1.2)
     r, pot_h = 0.16 * scale, 0.3 * scale
     crown = rng.uniform(0.25, 0.38) * scale
     top = pot_h + crown * 2 * rng.uniform(0.9, 1.6)
     parts = [
-        _box((-r, -r, 0), (r, r, pot_h), pot, shape="cylinder"),
-        _box(
+        box((-r, -r, 0), (r, r, pot_h), pot, shape="cylinder"),
+        box(
             (-crown, -crown, pot_h * 0.8),
             (crown, crown, top),
             leaf,
-            _shade(leaf, 0.6),
+            shade(leaf, 0.6),
             NOISE,
             14.0,
             shape="sphere",
@@ -346,10 +344,10 @@ def plant(rng: np.random.Generator, small: bool = False) -> Template:
     if not small and rng.random() < 0.6:
         side = crown * 0.7
         parts.append(
-            _box(
+            box(
                 (-side * 1.6, -side, top * 0.55),
                 (side * 0.4, side, top * 0.95),
-                _shade(leaf, 0.85),
+                shade(leaf, 0.85),
                 leaf,
                 NOISE,
                 14.0,
@@ -360,23 +358,23 @@ def plant(rng: np.random.Generator, small: bool = False) -> Template:
 
 
 def chair(rng: np.random.Generator) -> Template:
-    wood = _pick(rng, WOODS + METALS[2:])
-    seat = _pick(rng, FABRICS + WOODS)
+    wood = pick(rng, WOODS + METALS[2:])
+    seat = pick(rng, FABRICS + WOODS)
     w = rng.uniform(0.42, 0.5)
     leg = 0.04
-    parts = [_box((-w / 2, -w / 2, 0.43), (w / 2, w / 2, 0.48), seat)]
+    parts = [box((-w / 2, -w / 2, 0.43), (w / 2, w / 2, 0.48), seat)]
     for x in (-w / 2, w / 2 - leg):
         for y in (-w / 2, w / 2 - leg):
-            parts.append(_box((x, y, 0), (x + leg, y + leg, 0.43), wood))
-    parts.append(_box((-w / 2, -w / 2, 0.48), (w / 2, -w / 2 + 0.05, rng.uniform(0.85, 1.0)), wood))
+            parts.append(box((x, y, 0), (x + leg, y + leg, 0.43), wood))
+    parts.append(box((-w / 2, -w / 2, 0.48), (w / 2, -w / 2 + 0.05, rng.uniform(0.85, 1.0)), wood))
     return Template(tuple(parts))
 
 
 def table(rng: np.random.Generator, width: float, depth: float, height: float) -> Template:
-    wood = _pick(rng, WOODS + WHITES)
+    wood = pick(rng, WOODS + WHITES)
     leg = 0.05
     parts = [
-        _box(
+        box(
             (-width / 2, -depth / 2, height - 0.04),
             (width / 2, depth / 2, height),
             wood,
@@ -386,39 +384,39 @@ def table(rng: np.random.Generator, width: float, depth: float, height: float) -
     ]
     for x in (-width / 2 + 0.02, width / 2 - 0.02 - leg):
         for y in (-depth / 2 + 0.02, depth / 2 - 0.02 - leg):
-            parts.append(_box((x, y, 0), (x + leg, y + leg, height - 0.04), _shade(wood, 0.8)))
+            parts.append(box((x, y, 0), (x + leg, y + leg, height - 0.04), shade(wood, 0.8)))
     return Template(tuple(parts))
 
 
 def cabinet(rng: np.random.Generator, width: float, depth: float, height: float) -> Template:
     """A closed block: counters, shelves, wardrobes, nightstands, TV stands, partitions."""
-    c = _pick(rng, WOODS + WHITES + FABRICS[4:5])
+    c = pick(rng, WOODS + WHITES + FABRICS[4:5])
     pattern, scale = _surface_pattern(rng)
-    top = _shade(c, rng.uniform(0.6, 1.2))
+    top = shade(c, rng.uniform(0.6, 1.2))
     return Template(
         (
-            _box(
+            box(
                 (-width / 2, -depth / 2, 0),
                 (width / 2, depth / 2, height - 0.03),
                 c,
                 pattern=pattern,
                 scale=scale,
             ),
-            _box((-width / 2, -depth / 2, height - 0.03), (width / 2, depth / 2, height), top),
+            box((-width / 2, -depth / 2, height - 0.03), (width / 2, depth / 2, height), top),
         )
     )
 
 
 def shelf(rng: np.random.Generator, width: float, depth: float, height: float) -> Template:
-    wood = _pick(rng, WOODS + WHITES)
-    books = _pick(rng, FABRICS)
+    wood = pick(rng, WOODS + WHITES)
+    books = pick(rng, FABRICS)
     return Template(
         (
-            _box(
+            box(
                 (-width / 2, -depth / 2, 0),
                 (width / 2, depth / 2, height),
                 wood,
-                _shade(books, 0.7),
+                shade(books, 0.7),
                 STRIPES,
                 3.0 / max(height, 0.5),
             ),
