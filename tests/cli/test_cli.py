@@ -141,3 +141,34 @@ def test_oracle_is_at_least_every_other_policy_on_every_episode(tiny_dataset):
         returns[name] = records.reward.sum(axis=1)
     assert (returns["oracle"] >= returns["expert"] - 1e-5).all()
     assert (returns["oracle"] >= returns["random"] - 1e-5).all()
+
+
+def test_quickstart_reuses_a_built_world_and_writes_the_results(capsys, tiny_dataset, tmp_path):
+    out = tmp_path / "report"
+    code, _, _ = run(
+        capsys,
+        "quickstart",
+        "--world",
+        "configs/world/tiny.yaml",
+        "--data",
+        tiny_dataset,
+        "--out",
+        out,
+        "--episodes",
+        50,
+    )
+    results = json.loads((out / "results.json").read_text())
+    assert code == 0 and set(results) == {"random", "expert", "oracle"}
+    assert all(r["split"] == "test" and r["overall"]["episodes"] == 50 for r in results.values())
+    assert (out / "expert_episode.png").is_file() and (out / "reward_map.png").is_file()
+    code, _, err = run(
+        capsys,
+        "quickstart",
+        "--world",
+        "configs/world/quickstart.yaml",
+        "--data",
+        tiny_dataset,
+        "--out",
+        out,
+    )
+    assert code == 2 and "another world config" in err

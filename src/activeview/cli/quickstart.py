@@ -9,10 +9,10 @@ from pathlib import Path
 from activeview.cli.evaluate import episode_strip, write_json
 from activeview.data import load_bank
 from activeview.data.build import build_dataset
-from activeview.data.storage import MANIFEST, read_manifest
+from activeview.data.storage import MANIFEST, DatasetError, read_manifest
 from activeview.evaluation.evaluate import evaluate, format_table
 from activeview.evaluation.figures import plot_reward_map
-from activeview.world.config import load_world_config
+from activeview.world.config import WorldConfig, load_world_config
 
 REFERENCE_POLICIES = ("random", "expert", "oracle")
 
@@ -32,13 +32,22 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     qs.set_defaults(func=quickstart_command)
 
 
-def _is_built(data: Path) -> bool:
-    return (data / MANIFEST).is_file() and read_manifest(data)["complete"]
+def _is_built(data: Path, config: WorldConfig) -> bool:
+    """Whether ``data`` holds the finished dataset of ``config`` (another world is an error)."""
+    if not (data / MANIFEST).is_file():
+        return False
+    manifest = read_manifest(data)
+    if manifest["world_hash"] != config.scene_hash():
+        raise DatasetError(
+            f"{data} holds a dataset of another world config than {config.name}: "
+            "delete it or pass --data with a fresh directory"
+        )
+    return manifest["complete"]
 
 
 def quickstart_command(args: argparse.Namespace) -> int:
     config = load_world_config(args.world)
-    if not _is_built(args.data):
+    if not _is_built(args.data, config):
         print(f"building the {config.name} world into {args.data}")
         build_dataset(config, args.data, workers=args.workers)
     bank = load_bank(args.data, splits=["test"])
