@@ -32,7 +32,7 @@ def test_single_env_matches_the_batched_one_step_for_step(scene_bank):
         ):
             for key in obs:
                 np.testing.assert_array_equal(obs[key][i], s_obs[key])
-            assert {key: value[i].item() for key, value in info.items()} == s_info
+            assert {key: value[i].tolist() for key, value in info.items()} == s_info
             if reward is not None:
                 assert reward[i] == s_reward and truncated[i] == s_truncated
 

@@ -123,4 +123,4 @@ def _first_obs(obs: Observation) -> Observation:
 
 
 def _first_info(info: Info) -> dict[str, Any]:
-    return {key: value[0].item() for key, value in info.items()}
+    return {key: value[0].tolist() for key, value in info.items()}

@@ -143,7 +143,11 @@ class BatchedEnv:
         return {
             "episode": self.episode.copy(),
             "pose": pose.copy(),
+            "cell": bank.pose_cell[pose],
+            "heading": bank.pose_heading[pose],
+            "position": bank.pose_xy[pose],
             "slot": self.slot.copy(),
+            "score": bank.reward[pose, self.slot],
             "hit": matched > 0,
             "matched_detections": matched,
             "class_detections": bank.class_detections[pose, bank.target_class(pose, self.slot)],
