@@ -10,6 +10,9 @@ from activeview.utils.config import ConfigError, from_mapping, load_yaml, stable
 from activeview.world.catalog import CATEGORIES
 
 SPLITS: tuple[str, ...] = ("train", "val", "test")
+# Part of every world hash: bump it whenever floor plans, the pose grid, rendering or ground truth
+# change, so datasets built by older code are refused on resume instead of silently mixed.
+GENERATOR_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -156,6 +159,7 @@ class WorldConfig:
         content.pop("name")
         for key in ("weights", "batch_size"):
             content["detector"].pop(key)
+        content["generator_version"] = GENERATOR_VERSION
         return stable_hash(content)
 
 
