@@ -140,8 +140,7 @@ def _init_worker(config: WorldConfig) -> None:
     _worker["detector"] = detector_from_config(config.detector)
 
 
-def _run_job(job: _Job) -> tuple[str, int, float]:
-    start = time.perf_counter()
+def _run_job(job: _Job) -> tuple[str, int]:
     detector = _worker["detector"]
     record = build_floorplan(
         job.config, _worker["renderer"], detector, job.category, job.split, job.index
@@ -149,7 +148,7 @@ def _run_job(job: _Job) -> tuple[str, int, float]:
     name = plan_name(job.category, job.split, job.index)
     attrs = plan_attrs(job.config, detector.checksum, job.category, job.split, job.index)
     write_plan(plan_path(Path(job.out), name), record, attrs)
-    return name, len(record.pose_heading), time.perf_counter() - start
+    return name, len(record.pose_heading)
 
 
 def _check_existing(path: Path, expected: dict) -> None:
@@ -200,7 +199,7 @@ def _run_jobs(config: WorldConfig, jobs: list[_Job], workers: int, progress: boo
     views, start = 0, time.perf_counter()
     context = mp.get_context("spawn")
     with context.Pool(max(1, min(workers, len(jobs))), _init_worker, (config,)) as pool:
-        for name, n_views, _ in pool.imap_unordered(_run_job, jobs):
+        for name, n_views in pool.imap_unordered(_run_job, jobs):
             views += n_views
             bar.set_postfix(last=name, views_per_s=f"{views / (time.perf_counter() - start):.0f}")
             bar.update()
