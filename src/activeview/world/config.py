@@ -15,6 +15,11 @@ SPLITS: tuple[str, ...] = ("train", "val", "test")
 GENERATOR_VERSION = 1
 
 
+def _within(key: str, value: float, lo: float, hi: float) -> None:
+    if not lo <= value <= hi:
+        raise ValueError(f"{key} must be in [{lo:g}, {hi:g}], got {value:g}")
+
+
 @dataclass(frozen=True)
 class SplitSizes:
     """Floor plans per category and split. A plan is identified by (category, split, index)."""
@@ -47,8 +52,7 @@ class GridConfig:
             raise ValueError("grid.cell_size must be positive")
         if self.n_headings < 4 or self.n_headings % 4:
             raise ValueError("grid.n_headings must be a multiple of 4 (so strafes are exact)")
-        if not 0 < self.robot_radius < 1.0:
-            raise ValueError("grid.robot_radius must be in (0, 1) metres")
+        _within("grid.robot_radius", self.robot_radius, 0.01, 1.0)
 
 
 @dataclass(frozen=True)
@@ -65,12 +69,9 @@ class CameraConfig:
     def __post_init__(self) -> None:
         if self.resolution < 16 or self.resolution % 16:
             raise ValueError("camera.resolution must be a multiple of 16, at least 16")
-        if not 20.0 <= self.fov_deg <= 150.0:
-            raise ValueError("camera.fov_deg must be within [20, 150]")
-        if not 0.2 <= self.height <= 2.5:
-            raise ValueError("camera.height must be within [0.2, 2.5] metres")
-        if not -60.0 <= self.pitch_deg <= 60.0:
-            raise ValueError("camera.pitch_deg must be within [-60, 60]")
+        _within("camera.fov_deg", self.fov_deg, 20.0, 150.0)
+        _within("camera.height", self.height, 0.2, 2.5)
+        _within("camera.pitch_deg", self.pitch_deg, -60.0, 60.0)
         if not 0 < self.near < self.max_depth:
             raise ValueError("camera.near must be positive and below camera.max_depth")
 
@@ -85,13 +86,10 @@ class LayoutConfig:
     l_shape_probability: float = 0.4
 
     def __post_init__(self) -> None:
-        if not 0.5 <= self.room_scale <= 2.0:
-            raise ValueError("layout.room_scale must be within [0.5, 2]")
-        if not 0.0 <= self.clutter <= 3.0:
-            raise ValueError("layout.clutter must be within [0, 3]")
-        for name in ("partition_probability", "l_shape_probability"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"layout.{name} must be a probability in [0, 1]")
+        _within("layout.room_scale", self.room_scale, 0.5, 2.0)
+        _within("layout.clutter", self.clutter, 0.0, 3.0)
+        _within("layout.partition_probability", self.partition_probability, 0.0, 1.0)
+        _within("layout.l_shape_probability", self.l_shape_probability, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -103,8 +101,7 @@ class EpisodeRules:
     min_distance: float = 3.0
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.max_reward <= 1.0:
-            raise ValueError("episodes.max_reward must be in [0, 1]")
+        _within("episodes.max_reward", self.max_reward, 0.0, 1.0)
         if self.min_box_area_at_300 < 0 or self.min_distance < 0:
             raise ValueError("episodes.min_box_area_at_300 and min_distance must be >= 0")
 
