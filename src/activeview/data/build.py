@@ -12,6 +12,7 @@ import multiprocessing as mp
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from tqdm import tqdm
@@ -28,9 +29,9 @@ from activeview.data.storage import (
     write_plan,
 )
 from activeview.detection.checkpoint import detector_from_config
-from activeview.detection.interface import Detector
-from activeview.detection.reward import reward_table
-from activeview.world.annotate import annotate
+from activeview.detection.interface import Detections, Detector
+from activeview.detection.reward import RewardTable, reward_table
+from activeview.world.annotate import Annotations, annotate
 from activeview.world.catalog import OBJECT_CLASSES
 from activeview.world.config import WorldConfig
 from activeview.world.floorplan import generate_floorplan, plan_ids
@@ -42,6 +43,14 @@ RENDER_CHUNK = 256  # views rendered, annotated and detected together
 
 def plan_name(category: str, split: str, index: int) -> str:
     return f"{category}/{split}-{index:03d}"
+
+
+class _Chunk(NamedTuple):
+    rgb: np.ndarray
+    depth: np.ndarray
+    truth: Annotations
+    detections: Detections
+    rewards: RewardTable
 
 
 def build_floorplan(
@@ -64,13 +73,13 @@ def build_floorplan(
         truth = annotate(views.instance, views.unoccluded)
         detections = detector.detect(views.rgb)
         rewards = reward_table(detections, truth.gt_box, labels, len(OBJECT_CLASSES))
-        chunks.append((views.rgb, views.depth.astype(np.float16), truth, detections, rewards))
+        chunks.append(_Chunk(views.rgb, views.depth.astype(np.float16), truth, detections, rewards))
 
     def stack(get) -> np.ndarray:
         return np.concatenate([get(chunk) for chunk in chunks])
 
-    gt_box = stack(lambda c: c[2].gt_box)
-    reward = stack(lambda c: c[4].reward)
+    gt_box = stack(lambda c: c.truth.gt_box)
+    reward = stack(lambda c: c.rewards.reward)
     objects = plan.objects
     centres = np.array([obj.center for obj in plan.targets], dtype=np.float32).reshape(-1, 3)
     episode_pose, episode_slot = initial_episodes(
@@ -87,18 +96,18 @@ def build_floorplan(
         object_lo=np.array([obj.lo for obj in objects], dtype=np.float32),
         object_hi=np.array([obj.hi for obj in objects], dtype=np.float32),
         object_blocks=np.array([obj.blocks for obj in objects], dtype=bool),
-        rgb=stack(lambda c: c[0]),
-        depth=stack(lambda c: c[1]),
+        rgb=stack(lambda c: c.rgb),
+        depth=stack(lambda c: c.depth),
         gt_box=gt_box,
-        visible_pixels=stack(lambda c: c[2].visible_pixels),
-        visible_fraction=stack(lambda c: c[2].visible_fraction),
-        det_boxes=stack(lambda c: c[3].boxes),
-        det_labels=stack(lambda c: c[3].labels),
-        det_scores=stack(lambda c: c[3].scores),
+        visible_pixels=stack(lambda c: c.truth.visible_pixels),
+        visible_fraction=stack(lambda c: c.truth.visible_fraction),
+        det_boxes=stack(lambda c: c.detections.boxes),
+        det_labels=stack(lambda c: c.detections.labels),
+        det_scores=stack(lambda c: c.detections.scores),
         reward=reward,
-        target_box=stack(lambda c: c[4].target_box),
-        matched_detections=stack(lambda c: c[4].matched),
-        class_detections=stack(lambda c: c[4].class_counts),
+        target_box=stack(lambda c: c.rewards.target_box),
+        matched_detections=stack(lambda c: c.rewards.matched),
+        class_detections=stack(lambda c: c.rewards.class_counts),
         episode_pose=episode_pose,
         episode_slot=episode_slot,
     )
