@@ -207,6 +207,21 @@ def _read_only(bank: SceneBank) -> SceneBank:
 
 
 @pytest.fixture(scope="session")
+def trajectories(scene_bank):
+    """40 random-policy trajectories of the synthetic bank (varied actions and rewards)."""
+    from activeview.envs.batched import BatchedEnv
+    from activeview.envs.episodes import select_episodes
+    from activeview.evaluation.rollout import rollout
+    from activeview.policies import make_policy
+    from activeview.training.buffer import Trajectories
+
+    ids = select_episodes(scene_bank, split="test")[:40]
+    env = BatchedEnv(scene_bank, horizon=10, images=False)
+    records = rollout(make_policy("random"), env, ids, np.random.SeedSequence(3))
+    return Trajectories.from_rollout(records, scene_bank)
+
+
+@pytest.fixture(scope="session")
 def scene_bank() -> SceneBank:
     """The scene bank of the env, policy and evaluation tests (read-only, shared by all).
 

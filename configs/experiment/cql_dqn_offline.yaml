@@ -5,7 +5,7 @@
 # 320 transitions per batch (the DT's 32 windows x K = 10), uniform replay.
 seed_everything: 0
 model:
-  class_path: activeview.training.q_learning.DQNModule
+  class_path: activeview.algorithms.dqn.DQNModule
   init_args:
     method: cql-dqn-offline
     learning_rate: 3.0e-4

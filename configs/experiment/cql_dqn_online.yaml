@@ -5,7 +5,7 @@
 # greedy policy with DQN's final exploration rate). Otherwise as cql_dqn_offline.yaml.
 seed_everything: 0
 model:
-  class_path: activeview.training.q_learning.DQNModule
+  class_path: activeview.algorithms.dqn.DQNModule
   init_args:
     method: cql-dqn-online
     learning_rate: 3.0e-4

@@ -6,7 +6,7 @@
 # batch (the DT's 32 windows x K = 10), uniform replay.
 seed_everything: 0
 model:
-  class_path: activeview.training.sac.SACModule
+  class_path: activeview.algorithms.sac.SACModule
   init_args:
     method: cql-sac-offline
     actor_learning_rate: 3.0e-4

@@ -4,7 +4,7 @@
 # rollout. The CQL regulariser stays on (alpha 1) online. Otherwise as cql_sac_offline.yaml.
 seed_everything: 0
 model:
-  class_path: activeview.training.sac.SACModule
+  class_path: activeview.algorithms.sac.SACModule
   init_args:
     method: cql-sac-online
     actor_learning_rate: 3.0e-4

@@ -10,7 +10,7 @@
 #   activeview fit --config configs/experiment/dqn.yaml --data.categories '[kitchen]'
 seed_everything: 0
 model:
-  class_path: activeview.training.q_learning.DQNModule
+  class_path: activeview.algorithms.dqn.DQNModule
   init_args:
     method: dqn
     learning_rate: 3.0e-4

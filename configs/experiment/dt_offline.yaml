@@ -1,7 +1,7 @@
 # DT-Offline (Table I): the Decision Transformer trained on the Expert's buffer only.
 seed_everything: 0
 model:
-  class_path: activeview.training.dt_module.DecisionTransformerModule
+  class_path: activeview.algorithms.dt.DecisionTransformerModule
   init_args:
     method: dt-offline
     entropy_weight: 0.1

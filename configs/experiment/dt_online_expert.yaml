@@ -5,7 +5,7 @@
 # 50 steps at 0.59 s (scripts/bench_train.py) plus validation.
 seed_everything: 0
 model:
-  class_path: activeview.training.dt_module.DecisionTransformerModule
+  class_path: activeview.algorithms.dt.DecisionTransformerModule
   init_args:
     method: dt-online-expert
     entropy_weight: 0.1         # lambda of the offline stage (the paper)

@@ -2,7 +2,7 @@
 # Random policy, so everything the policy learns beyond chance comes from the online stage.
 seed_everything: 0
 model:
-  class_path: activeview.training.dt_module.DecisionTransformerModule
+  class_path: activeview.algorithms.dt.DecisionTransformerModule
   init_args:
     method: dt-online-random
     entropy_weight: 0.1

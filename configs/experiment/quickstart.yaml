@@ -11,7 +11,7 @@
 #   per rollout give 1500 online episodes within the time budget.
 seed_everything: 0
 model:
-  class_path: activeview.training.dt_module.DecisionTransformerModule
+  class_path: activeview.algorithms.dt.DecisionTransformerModule
   init_args:
     method: dt-online-expert
     entropy_weight: 0.1

@@ -11,7 +11,7 @@
 #   activeview fit --config configs/experiment/reinforce.yaml --data.categories '[kitchen]'
 seed_everything: 0
 model:
-  class_path: activeview.training.reinforce.ReinforceModule
+  class_path: activeview.algorithms.reinforce.ReinforceModule
   init_args:
     method: reinforce
     learning_rate: 1.0e-3

@@ -10,7 +10,7 @@
 #   activeview fit --config configs/experiment/sac.yaml --data.categories '[kitchen]'
 seed_everything: 0
 model:
-  class_path: activeview.training.sac.SACModule
+  class_path: activeview.algorithms.sac.SACModule
   init_args:
     method: sac
     actor_learning_rate: 3.0e-4

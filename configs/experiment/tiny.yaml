@@ -3,7 +3,7 @@
 # the tracking root: --data.dataset <dir> --tracking.root <dir>.
 seed_everything: 0
 model:
-  class_path: activeview.training.dt_module.DecisionTransformerModule
+  class_path: activeview.algorithms.dt.DecisionTransformerModule
   init_args:
     method: dt-online-expert
     dt: {n_layer: 1, n_embd: 32}

@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 from activeview.cli.main import main
 from activeview.envs import ENV_ID
-from activeview.training.tracking import find_runs
+from activeview.tracking import find_runs
 
 METRICS = {
     "reward_mean",
@@ -118,6 +118,14 @@ def test_plots_write_pngs(capsys, tiny_dataset, tmp_path):
             ["plot", "reward-map", "--dataset", "{data}", "--plan", "attic/x-0", "--out", "x.png"],
             "expected <category>/<split>-<index>",
         ),
+        (
+            ["evaluate", "--dataset", "{data}", "--policy", "expert", "--episodes", "0"],
+            "the number of episodes must be at least 1",
+        ),
+        (
+            ["evaluate", "--dataset", "{data}", "--policy", "expert", "--horizon", "0"],
+            "horizon must be at least 1 step",
+        ),
     ],
 )
 def test_bad_input_is_one_line_naming_the_fix(capsys, tiny_dataset, tmp_path, argv, message):
@@ -125,6 +133,17 @@ def test_bad_input_is_one_line_naming_the_fix(capsys, tiny_dataset, tmp_path, ar
     code, _, err = run(capsys, *argv)
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("error: ") and message in err
+
+
+def test_a_bug_keeps_its_traceback_instead_of_a_one_line_message(monkeypatch):
+    from activeview.cli import evaluate
+
+    def broken(args):
+        raise ValueError("an internal shape mismatch")
+
+    monkeypatch.setattr(evaluate, "evaluate_command", broken)
+    with pytest.raises(ValueError, match="an internal shape mismatch"):
+        main(["evaluate", "--dataset", "x", "--policy", "expert"])
 
 
 def test_oracle_is_at_least_every_other_policy_on_every_episode(tiny_dataset):

@@ -7,6 +7,7 @@ tracking root uncreated.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import socket
@@ -22,8 +23,9 @@ import yaml
 
 from activeview.cli.fit import fit
 from activeview.cli.main import main
+from activeview.evaluation.report import EvaluationReport
+from activeview.tracking import RunRecord, find_runs
 from activeview.training import datamodule as datamodule_module
-from activeview.training.tracking import RunRecord, find_runs
 
 REPO = Path(__file__).resolve().parents[2]
 EXPERIMENT = "readback"
@@ -44,8 +46,8 @@ def run(capsys, *argv) -> tuple[int, str, list[str]]:
 @dataclass(frozen=True)
 class Trained:
     root: Path
-    report: dict
-    offline_report: dict
+    report: EvaluationReport
+    offline_report: EvaluationReport
     run: RunRecord
 
     @property
@@ -121,7 +123,7 @@ def test_the_run_logs_training_validation_online_and_test_metrics(trained):
     assert len(run.history["online/reward_mean"]) == 2  # two rollouts of 4 episodes
     assert run.metrics["online/episodes"] == 8.0
     assert run.metrics["test/reward_mean"] == pytest.approx(
-        trained.report["overall"]["reward_mean"]
+        trained.report.overall.reward_mean
     )
 
 
@@ -146,11 +148,11 @@ def test_the_run_holds_config_checkpoints_report_and_figures(
     assert config["online"]["max_episodes"] == 8
 
     logged = json.loads(trained.artifact("evaluation/test.json").read_text())
-    assert logged == json.loads(json.dumps(trained.report))
+    assert logged == json.loads(json.dumps(trained.report.to_json()))
     assert logged["policy"] == "dt-online-expert" and logged["split"] == "test"
     assert logged["checkpoint"] in ("best.ckpt", "last.ckpt")
     offline = json.loads(trained.artifact("evaluation/test_offline.json").read_text())
-    assert offline == json.loads(json.dumps(trained.offline_report))
+    assert offline == json.loads(json.dumps(trained.offline_report.to_json()))
     assert offline["policy"] == "dt-online-expert@offline"
     assert offline["checkpoint"] == "offline.ckpt"
 
@@ -179,7 +181,7 @@ def test_evaluate_policy_on_a_checkpoint_reproduces_the_fit_report(
     trained, tiny_dataset, capsys, tmp_path
 ):
     out = tmp_path / "report.json"
-    best = trained.checkpoints / trained.report["checkpoint"]
+    best = trained.checkpoints / trained.report.checkpoint
     code, stdout, errors = run(
         capsys,
         "evaluate",
@@ -195,7 +197,7 @@ def test_evaluate_policy_on_a_checkpoint_reproduces_the_fit_report(
     assert code == 0, errors
     assert "dt-online-expert" in stdout
     report = json.loads(out.read_text())
-    expected = {k: v for k, v in trained.report.items() if k != "checkpoint"}
+    expected = dataclasses.replace(trained.report, checkpoint=None).to_json()
     assert report == json.loads(json.dumps(expected))
 
 

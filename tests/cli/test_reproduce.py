@@ -8,7 +8,7 @@ from pathlib import Path
 import yaml
 
 from activeview.cli.main import main
-from activeview.training.tracking import find_runs
+from activeview.tracking import find_runs
 
 REPO = Path(__file__).resolve().parents[2]
 STEMS = ("table1", "table2", "figure3", "iqm", "paper_comparison")

@@ -9,7 +9,7 @@ from activeview.detection.checkpoint import DetectorWeightsError, load_detector,
 from activeview.detection.interface import Detections
 from activeview.detection.training import (
     DetectionSamples,
-    FitResult,
+    DetectorFit,
     TrainConfig,
     augment,
     evaluate_map,
@@ -23,11 +23,11 @@ QUICK = TrainConfig(epochs=8, batch_size=32, lr=1e-2, warmup_steps=10, seed=0)
 
 
 @pytest.fixture(scope="module")
-def fitted(rectangles) -> FitResult:
+def fitted(rectangles) -> DetectorFit:
     return fit_detector(rectangles, TINY, QUICK, progress=False)
 
 
-def test_training_learns_held_out_rectangles(fitted: FitResult, held_out_rectangles) -> None:
+def test_training_learns_held_out_rectangles(fitted: DetectorFit, held_out_rectangles) -> None:
     losses = [epoch["total"] for epoch in fitted.history]
     assert len(losses) == QUICK.epochs and losses[-1] < 0.5 * losses[0]
     metrics = evaluate_map(CenterNetDetector(fitted.model, CLASSES, "sha"), held_out_rectangles)
@@ -87,7 +87,7 @@ def test_warmup_cosine_schedule() -> None:
     assert warmup_cosine(110, 10, 110) == pytest.approx(0.0)
 
 
-def test_save_load_round_trip_and_card(fitted: FitResult, held_out_rectangles, tmp_path) -> None:
+def test_save_load_round_trip_and_card(fitted: DetectorFit, held_out_rectangles, tmp_path) -> None:
     path = tmp_path / "rect.pt"
     checksum = save_detector(fitted.model, CLASSES, path, {"note": "test"})
     card = json.loads(path.with_suffix(".json").read_text())
@@ -101,7 +101,7 @@ def test_save_load_round_trip_and_card(fitted: FitResult, held_out_rectangles, t
     np.testing.assert_allclose(a.scores, b.scores, atol=2e-2)  # weights are stored as float16
 
 
-def test_corrupt_or_missing_weights_name_the_fix(fitted: FitResult, tmp_path) -> None:
+def test_corrupt_or_missing_weights_name_the_fix(fitted: DetectorFit, tmp_path) -> None:
     path = tmp_path / "rect.pt"
     save_detector(fitted.model, CLASSES, path, {})
     with path.open("ab") as handle:

@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from activeview.detection import cli
-from activeview.detection.checkpoint import BUILTIN_WEIGHTS, file_sha256, load_builtin_detector
+from activeview.cli import detector as cli
+from activeview.detection.checkpoint import BUILTIN_WEIGHTS, load_builtin_detector
 from activeview.detection.samples import render_detection_samples
 from activeview.detection.training import evaluate_map
+from activeview.utils.hashing import file_sha256
 from activeview.world.catalog import CATEGORY_TARGETS, OBJECT_CLASSES
 from activeview.world.config import load_world_config
 

@@ -18,9 +18,9 @@ from lightning.pytorch.callbacks import Callback
 
 import activeview.cli.fit as fit_module
 from activeview.cli.fit import fit
+from activeview.tracking import find_runs
 from activeview.training.checkpoints import checkpoint_meta
 from activeview.training.online import OnlineFinetuning
-from activeview.training.tracking import find_runs
 
 REPO = Path(__file__).resolve().parents[2]
 

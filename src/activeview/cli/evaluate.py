@@ -13,8 +13,10 @@ from activeview.data.storage import read_manifest
 from activeview.envs import DEFAULT_HORIZON, BatchedEnv, select_episodes
 from activeview.evaluation.evaluate import evaluate, format_table
 from activeview.evaluation.figures import plot_episode, plot_reward_map
+from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.rollout import rollout
 from activeview.policies import POLICIES, make_policy
+from activeview.utils.errors import ConfigError
 from activeview.world.catalog import CATEGORIES
 from activeview.world.config import SPLITS
 
@@ -61,14 +63,14 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
 
 def evaluate_command(args: argparse.Namespace) -> int:
     if is_checkpoint(args.policy):
-        report = evaluate_checkpoint(args)
+        report = checkpoint_report(args)
     else:
         make_policy(args.policy)  # an unknown name fails before the dataset is read
         bank = load_bank(args.dataset, args.category, splits=[args.split], images=False)
         report = evaluate(bank, args.policy, args.split, args.episodes, args.seed, args.horizon)
     print(format_table(report))
     if args.json is not None:
-        write_json(args.json, report)
+        write_json(args.json, report.to_json())
     return 0
 
 
@@ -77,7 +79,7 @@ def is_checkpoint(policy: str) -> bool:
     return policy not in POLICIES and (policy.endswith(".ckpt") or Path(policy).is_file())
 
 
-def evaluate_checkpoint(args: argparse.Namespace) -> dict:
+def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
     """The report of the policy in checkpoint ``args.policy``, refused for another world."""
     # Lightning and torch load only for learned policies: they take seconds to import.
     from activeview.training.checkpoints import load_module
@@ -108,7 +110,7 @@ def episode_strip(
     )
     pool = select_episodes(bank, split=split)
     if not 0 <= episode < len(pool):
-        raise ValueError(f"--episode {episode} is out of range: {split} has {len(pool)} episodes")
+        raise ConfigError(f"--episode {episode} is out of range: {split} has {len(pool)} episodes")
     env = BatchedEnv(bank, horizon=DEFAULT_HORIZON, images=False)
     records = rollout(make_policy(policy), env, pool[[episode]], np.random.SeedSequence(seed))
     return plot_episode(bank, records, 0, out)
@@ -124,12 +126,12 @@ def plot_reward_map_command(args: argparse.Namespace) -> int:
     category, rest = args.plan.split("/") if "/" in args.plan else (args.plan, "")
     split = rest.rsplit("-", 1)[0]
     if category not in CATEGORIES or split not in SPLITS:
-        raise ValueError(
+        raise ConfigError(
             f"--plan {args.plan!r}: expected <category>/<split>-<index>, e.g. bathroom/test-000"
         )
     bank = load_bank(args.dataset, categories=[category], splits=[split], images=False)
     if args.plan not in bank.plan_names:
-        raise ValueError(
+        raise ConfigError(
             f"--plan {args.plan!r} is not in {args.dataset}: it has {', '.join(bank.plan_names)}"
         )
     print(f"wrote {plot_reward_map(bank, bank.plan_names.index(args.plan), args.slot, args.out)}")

@@ -6,20 +6,8 @@ import argparse
 import sys
 from functools import partial
 
-from activeview.cli import dataset, evaluate, quickstart, reproduce
-from activeview.data.storage import DatasetError
-from activeview.detection import cli as detector
-from activeview.detection.checkpoint import DetectorWeightsError
+from activeview.cli import dataset, detector, evaluate, quickstart, reproduce
 from activeview.utils.errors import UserError
-
-# User-facing failures: reported in one line, without a traceback.
-USER_ERRORS = (
-    DatasetError,
-    DetectorWeightsError,
-    ValueError,
-    FileNotFoundError,
-    UserError,
-)
 
 
 def fit_command(args: list[str]) -> int:
@@ -54,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         run = partial(args.func, args)
     try:
         return run()
-    except USER_ERRORS as error:
+    except UserError as error:  # anything else is a bug: its traceback stays
         print(f"error: {error}", file=sys.stderr)
         return 2
 

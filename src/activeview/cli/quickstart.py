@@ -17,9 +17,10 @@ from activeview.data.build import build_dataset
 from activeview.data.storage import MANIFEST, DatasetError, read_manifest
 from activeview.evaluation.evaluate import evaluate, format_table
 from activeview.evaluation.figures import plot_reward_histograms, plot_reward_map
+from activeview.evaluation.report import EvaluationReport
+from activeview.policies import REFERENCE_POLICIES
+from activeview.utils.errors import ConfigError
 from activeview.world.config import WorldConfig, load_world_config
-
-REFERENCE_POLICIES = ("random", "expert", "oracle")
 
 
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
@@ -67,16 +68,17 @@ def quickstart_command(args: argparse.Namespace) -> int:
         results[policy] = evaluate(bank, policy, "test", args.episodes, args.seed)
         print(format_table(results[policy]), end="\n\n")
     results |= train_decision_transformers(args)
-    write_json(args.out / "results.json", results)
+    write_json(args.out / "results.json", {name: r.to_json() for name, r in results.items()})
     print(format_summary(results))
     episode_strip(bank, "expert", "test", 0, args.seed, args.out / "expert_episode.png")
     plot_reward_map(bank, 0, 0, args.out / "reward_map.png")
-    plot_reward_histograms(results, args.out / "reward_histograms.png")
+    histograms = {name: report.overall.histogram for name, report in results.items()}
+    plot_reward_histograms(histograms, args.out / "reward_histograms.png")
     print(f"figures in {args.out}")
     return 0
 
 
-def train_decision_transformers(args: argparse.Namespace) -> dict[str, dict]:
+def train_decision_transformers(args: argparse.Namespace) -> dict[str, EvaluationReport]:
     """DT-Online-Expert trained by ``activeview fit``, and DT-Offline, the model its offline
     stage ended with; both evaluated on the reference policies' test episodes."""
     from activeview.cli.fit import fit  # Lightning and MLflow load only when training
@@ -98,25 +100,21 @@ def train_decision_transformers(args: argparse.Namespace) -> dict[str, dict]:
         ]
     )
     if run is None or run.report is None or run.offline_report is None:
-        raise ValueError(
+        raise ConfigError(
             f"{args.experiment} must train an online stage and evaluate it: "
             "give it online: and evaluation: blocks (see configs/experiment/quickstart.yaml)"
         )
     print(f"MLflow run {run.run_id} in {args.tracking_root}")
-    return {
-        "dt-offline": {**run.offline_report, "policy": "dt-offline"},
-        "dt-online-expert": run.report,
-    }
+    return {"dt-offline": run.offline_report.renamed("dt-offline"), "dt-online-expert": run.report}
 
 
-def format_summary(results: dict[str, dict]) -> str:
+def format_summary(results: dict[str, EvaluationReport]) -> str:
     """One line per policy: overall reward, failure rate and the ratio to the Expert."""
-    expert = results["expert"]["overall"]["reward_mean"]
+    expert = results["expert"].overall.reward_mean
     rows = [f"{'policy':<18} {'reward':>13} {'x expert':>8} {'failure':>7}"]
     for name, report in results.items():
-        m = report["overall"]
-        reward = f"{m['reward_mean']:.2f} ± {m['reward_std']:.2f}"
-        rows.append(
-            f"{name:<18} {reward:>13} {m['reward_mean'] / expert:>8.2f} {m['failure_rate']:>7.3f}"
-        )
+        m = report.overall
+        reward = f"{m.reward_mean:.2f} ± {m.reward_std:.2f}"
+        ratio = m.reward_mean / expert
+        rows.append(f"{name:<18} {reward:>13} {ratio:>8.2f} {m.failure_rate:>7.3f}")
     return "\n".join(rows)

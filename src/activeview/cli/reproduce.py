@@ -32,8 +32,8 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
 
 def reproduce_command(args: argparse.Namespace) -> int:
     # torch, Lightning and MLflow load only for this command: they take seconds to import.
-    from activeview.training.presets import load_preset
-    from activeview.training.reproduce import reproduce
+    from activeview.study.presets import load_preset
+    from activeview.study.reproduce import reproduce
 
     changes = {
         "dataset": args.dataset,

@@ -17,12 +17,11 @@ from typing import NamedTuple
 import numpy as np
 from tqdm import tqdm
 
-from activeview.data.episodes import initial_episodes
+from activeview.data.initial_episodes import initial_episodes
 from activeview.data.storage import (
     SCHEMA_VERSION,
     DatasetError,
     PlanRecord,
-    file_sha256,
     plan_path,
     read_plan_attrs,
     write_manifest,
@@ -31,6 +30,8 @@ from activeview.data.storage import (
 from activeview.detection.checkpoint import detector_from_config
 from activeview.detection.interface import Detections, Detector
 from activeview.detection.reward import RewardTable, reward_table
+from activeview.utils.errors import ConfigError
+from activeview.utils.hashing import file_sha256
 from activeview.world.annotate import Annotations, annotate
 from activeview.world.catalog import OBJECT_CLASSES
 from activeview.world.config import WorldConfig
@@ -186,7 +187,7 @@ def build_dataset(
     out = Path(out)
     index, count = shard
     if not 0 <= index < count:
-        raise ValueError(f"shard {index}/{count} is invalid: use --shard I/N with 0 <= I < N")
+        raise ConfigError(f"shard {index}/{count} is invalid: use --shard I/N with 0 <= I < N")
     out.mkdir(parents=True, exist_ok=True)
     detector_checksum = detector_from_config(config.detector).checksum
     plans = plan_ids(config)

@@ -11,11 +11,11 @@ import numpy as np
 from activeview.data.storage import (
     PARTIAL_SUFFIX,
     DatasetError,
-    file_sha256,
     plan_path,
     read_manifest,
     read_plan,
 )
+from activeview.utils.hashing import file_sha256
 
 
 def verify_dataset(root: str | Path) -> list[str]:

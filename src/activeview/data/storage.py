@@ -10,7 +10,6 @@ an interrupted write for a finished plan, and a resumed build redoes only what i
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from dataclasses import dataclass, fields
@@ -20,13 +19,15 @@ from typing import Any
 import h5py
 import numpy as np
 
+from activeview.utils.errors import UserError
+
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
 PARTIAL_SUFFIX = ".partial"
 IMAGE_CHUNK = 32  # views per compressed chunk: small enough for fast random reads
 
 
-class DatasetError(RuntimeError):
+class DatasetError(UserError):
     """A missing, incomplete, corrupt or mismatched dataset; the message names the fix."""
 
 
@@ -133,14 +134,6 @@ def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     return value
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as f:
-        for block in iter(lambda: f.read(1 << 22), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def write_manifest(root: Path, manifest: dict[str, Any]) -> None:

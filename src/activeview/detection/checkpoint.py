@@ -7,7 +7,6 @@ sha256 is the detector's checksum, which dataset manifests record.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import asdict
 from pathlib import Path
@@ -16,18 +15,16 @@ from typing import Any
 import torch
 
 from activeview.detection.centernet import CenterNet, CenterNetConfig, CenterNetDetector
+from activeview.utils.errors import UserError
+from activeview.utils.hashing import file_sha256
 from activeview.world.config import DetectorConfig
 
 BUILTIN_WEIGHTS = Path(__file__).parent / "weights" / "centernet.pt"
 FIT_COMMAND = "activeview detector fit --world configs/world/default.yaml --out {path}"
 
 
-class DetectorWeightsError(RuntimeError):
+class DetectorWeightsError(UserError):
     """Weights that are missing, corrupt or do not match their card."""
-
-
-def file_sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def card_path(weights: Path) -> Path:

@@ -6,6 +6,7 @@ import numpy as np
 from tqdm import tqdm
 
 from activeview.detection.training import DetectionSamples
+from activeview.utils.errors import ConfigError
 from activeview.world.annotate import annotate
 from activeview.world.config import WorldConfig
 from activeview.world.floorplan import generate_floorplan, plan_ids
@@ -31,7 +32,7 @@ def render_detection_samples(
     """
     plans = [generate_floorplan(world, *plan_id) for plan_id in plan_ids(world, split)]
     if not plans:
-        raise ValueError(f"world {world.name!r} has no {split} floor plans: raise splits.{split}")
+        raise ConfigError(f"world {world.name!r} has no {split} floor plans: raise splits.{split}")
     rng = np.random.default_rng(seed)
     counts = [len(part) for part in np.array_split(np.arange(n_views), len(plans))]
     n_slots = max(len(plan.targets) for plan in plans)

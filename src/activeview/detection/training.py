@@ -56,7 +56,7 @@ class TrainConfig:
 
 
 @dataclass
-class FitResult:
+class DetectorFit:
     """The trained model (eval mode), the training wall time and the per-epoch mean losses."""
 
     model: CenterNet
@@ -121,7 +121,7 @@ def fit_detector(
     model_config: CenterNetConfig,
     config: TrainConfig,
     progress: bool = True,
-) -> FitResult:
+) -> DetectorFit:
     """Train a CenterNet from scratch on ``train``; returns it in eval mode."""
     if len(train) < config.batch_size:
         raise ValueError(
@@ -138,7 +138,7 @@ def fit_detector(
     )
 
     start = time.perf_counter()
-    result = FitResult(model=model, seconds=0.0)
+    result = DetectorFit(model=model, seconds=0.0)
     bar = tqdm(total=total_steps, desc="detector fit", disable=not progress, unit="step")
     for epoch in range(config.epochs):
         order = torch.randperm(len(train), generator=generator).numpy()

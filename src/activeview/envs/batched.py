@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from activeview.data.bank import SceneBank
+from activeview.utils.errors import ConfigError
 from activeview.world.catalog import ACTION_NAMES, N_ACTIONS
 
 Observation = dict[str, np.ndarray]
@@ -85,7 +86,7 @@ class BatchedEnv:
         images: bool = True,
     ) -> None:
         if horizon < 1:
-            raise ValueError(f"horizon must be at least 1 step, got {horizon}")
+            raise ConfigError(f"horizon must be at least 1 step, got {horizon}")
         if images and not bank.has_images:
             raise ValueError(
                 "this scene bank was loaded without images: load it with images=True "

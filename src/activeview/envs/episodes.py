@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from activeview.data.bank import SceneBank
+from activeview.utils.errors import ConfigError
 from activeview.world.catalog import CATEGORIES, category_index
 
 
@@ -44,7 +45,7 @@ def select_episodes(
     ids = np.flatnonzero(plan_ok[bank.episode_plan()])
     if ids.size == 0:
         held = sorted({CATEGORIES[c] for c in bank.plan_category[bank.episode_plan()]})
-        raise ValueError(
+        raise ConfigError(
             f"no episodes for categories={list(categories) if categories else 'all'}, "
             f"split={split or 'all'} in this scene bank (it holds episodes of categories "
             f"{held or 'none'}, splits {list(bank_splits(bank))})"

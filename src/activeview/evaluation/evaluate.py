@@ -1,21 +1,20 @@
-"""Evaluate a named policy on a split of a scene bank: the JSON report and its text table."""
+"""Evaluate a policy on sampled episodes of a split of a scene bank, and print the report."""
 
 from __future__ import annotations
 
+import dataclasses
 import logging
-from dataclasses import asdict
-from typing import Any
 
 import numpy as np
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import DEFAULT_HORIZON, DEFAULT_MAX_DEPTH, BatchedEnv
-from activeview.envs.episodes import episode_categories, select_episodes
-from activeview.evaluation.metrics import compute_metrics
-from activeview.evaluation.rollout import Rollout, rollout
+from activeview.envs.episodes import select_episodes
+from activeview.evaluation.report import EvaluationReport, summarize
+from activeview.evaluation.rollout import rollout
 from activeview.policies import make_policy
 from activeview.policies.base import Policy, Seed
-from activeview.world.catalog import CATEGORIES
+from activeview.utils.errors import ConfigError
 
 logger = logging.getLogger(__name__)
 
@@ -24,7 +23,7 @@ def sample_episodes(pool: np.ndarray, n: int, seed: Seed) -> np.ndarray:
     """The first ``n`` of a seeded permutation of ``pool``, cycling through it again when
     ``n`` exceeds its size (then episodes repeat, which is logged)."""
     if n < 1:
-        raise ValueError(f"the number of episodes must be at least 1, got {n}")
+        raise ConfigError(f"the number of episodes must be at least 1, got {n}")
     if n > pool.size:
         logger.warning(
             "%d episodes requested but only %d exist: episodes repeat (each up to %d times)",
@@ -35,30 +34,6 @@ def sample_episodes(pool: np.ndarray, n: int, seed: Seed) -> np.ndarray:
     return np.resize(np.random.default_rng(seed).permutation(pool), n)
 
 
-EPISODE_REWARDS = "episode_rewards"
-
-
-def summarize(bank: SceneBank, records: Rollout, policy: str, split: str) -> dict[str, Any]:
-    """The evaluation report: metrics per room category present and over all episodes.
-
-    Each metrics block also lists its episodes' returns (``episode_rewards``, in rollout
-    order), from which interquartile means and bootstrap intervals are computed.
-    """
-    category = episode_categories(bank)[records.episode]
-    returns = np.round(records.total_reward.astype(np.float64), 6)
-    return {
-        "policy": policy,
-        "split": split,
-        "horizon": int(records.reward.shape[1]),
-        "categories": {
-            CATEGORIES[c]: asdict(compute_metrics(records.take(category == c)))
-            | {EPISODE_REWARDS: returns[category == c].tolist()}
-            for c in np.unique(category)
-        },
-        "overall": asdict(compute_metrics(records)) | {EPISODE_REWARDS: returns.tolist()},
-    }
-
-
 def evaluate(
     bank: SceneBank,
     policy_name: str,
@@ -66,7 +41,7 @@ def evaluate(
     episodes: int,
     seed: int,
     horizon: int = DEFAULT_HORIZON,
-) -> dict[str, Any]:
+) -> EvaluationReport:
     """:func:`evaluate_policy` of the reference policy ``make_policy(policy_name)``."""
     return evaluate_policy(
         bank, make_policy(policy_name), policy_name, split, episodes, seed, horizon
@@ -83,7 +58,7 @@ def evaluate_policy(
     horizon: int = DEFAULT_HORIZON,
     images: bool = False,
     max_depth: float = DEFAULT_MAX_DEPTH,
-) -> dict[str, Any]:
+) -> EvaluationReport:
     """Roll ``policy`` out on ``episodes`` episodes of ``split`` (all the bank's categories,
     chosen by :func:`sample_episodes`) and return :func:`summarize`'s report with the episode
     pool size and seed added. ``images`` feeds RGB and depth (learned policies need them)."""
@@ -92,22 +67,21 @@ def evaluate_policy(
     ids = sample_episodes(pool, episodes, selection_seed)
     env = BatchedEnv(bank, horizon=horizon, max_depth=max_depth, images=images)
     report = summarize(bank, rollout(policy, env, ids, policy_seed), name, split)
-    return {**report, "seed": seed, "episodes_available": int(pool.size)}
+    return dataclasses.replace(report, seed=seed, episodes_available=int(pool.size))
 
 
-def format_table(report: dict[str, Any]) -> str:
+def format_table(report: EvaluationReport) -> str:
     """A plain-text table of a report: one row per category, then the overall row."""
     header = f"{'category':<12} {'episodes':>8} {'reward':>13} {'recall':>7} {'precision':>9} "
     header += f"{'failure':>7}"
     rows = [
-        f"policy {report['policy']}, split {report['split']}, horizon {report['horizon']}",
+        f"policy {report.policy}, split {report.split}, horizon {report.horizon}",
         header,
     ]
-    named = [*report["categories"].items(), ("overall", report["overall"])]
-    for name, m in named:
-        reward = f"{m['reward_mean']:.2f} ± {m['reward_std']:.2f}"
+    for name, m in [*report.categories.items(), ("overall", report.overall)]:
+        reward = f"{m.reward_mean:.2f} ± {m.reward_std:.2f}"
         rows.append(
-            f"{name:<12} {m['episodes']:>8} {reward:>13} {m['recall']:>7.3f} "
-            f"{m['precision']:>9.3f} {m['failure_rate']:>7.3f}"
+            f"{name:<12} {m.episodes:>8} {reward:>13} {m.recall:>7.3f} "
+            f"{m.precision:>9.3f} {m.failure_rate:>7.3f}"
         )
     return "\n".join(rows)

@@ -1,5 +1,6 @@
-"""PNG figures: the views along one episode, one object's reward over a floor plan, and the
-distribution of episode rewards of several policies (the paper's Figure 3).
+"""PNG figures: the views along one episode, one object's reward over a floor plan, the
+distribution of episode rewards of several policies (the paper's Figure 3), and the study's
+charts (grouped bars with error bars, points with intervals).
 
 Figures are built on ``matplotlib.figure.Figure`` directly (Agg canvas, no pyplot state) with
 fixed pixel sizes, so they render identically in headless runs.
@@ -7,8 +8,8 @@ fixed pixel sizes, so they render identically in headless runs.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 import numpy as np
@@ -18,7 +19,9 @@ from matplotlib.patches import Rectangle
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import DEFAULT_MAX_DEPTH
+from activeview.evaluation.metrics import Histogram
 from activeview.evaluation.rollout import Rollout
+from activeview.utils.errors import ConfigError
 from activeview.world.catalog import ACTION_NAMES, OBJECT_CLASSES
 
 DPI = 100
@@ -83,7 +86,7 @@ def plot_reward_map(
     """
     object_class = int(bank.object_class[plan, slot])
     if object_class < 0:
-        raise ValueError(f"slot {slot} of plan {bank.plan_names[plan]!r} holds no object")
+        raise ConfigError(f"slot {slot} of plan {bank.plan_names[plan]!r} holds no object")
     poses = bank.plan_poses(plan)
     cells = bank.pose_cell[poses].astype(np.int64)
     grid = np.full(cells.max(axis=0) + 1, np.nan)
@@ -107,20 +110,68 @@ def plot_reward_map(
 
 
 def plot_reward_histograms(
-    reports: dict[str, dict[str, Any]], path: str | Path, size: tuple[int, int] = (640, 400)
+    histograms: Mapping[str, Histogram], path: str | Path, size: tuple[int, int] = (640, 400)
 ) -> Path:
-    """Share of episodes per episode-reward bin, one group of bars per policy's report."""
+    """Share of episodes per episode-reward bin, one group of bars per named histogram."""
     fig = Figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
     ax = fig.add_subplot()
-    width = 0.8 / max(1, len(reports))
-    for i, (name, report) in enumerate(reports.items()):
-        histogram = report["overall"]["histogram"]
-        counts = np.asarray(histogram["counts"], dtype=np.float64)
-        left = np.asarray(histogram["edges"][:-1], dtype=np.float64)
+    width = 0.8 / max(1, len(histograms))
+    for i, (name, histogram) in enumerate(histograms.items()):
+        counts = np.asarray(histogram.counts, dtype=np.float64)
+        left = np.asarray(histogram.edges[:-1], dtype=np.float64)
         ax.bar(left + 0.1 + (i + 0.5) * width, counts / max(1.0, counts.sum()), width, label=name)
     ax.set_xlabel("episode reward")
     ax.set_ylabel("share of episodes")
     ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_grouped_bars(
+    groups: Sequence[str],
+    series: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    path: str | Path,
+    ylabel: str,
+) -> Path:
+    """Bars per group and series (``name -> (means, stds)``) with std error bars; a NaN mean is
+    marked with an x at zero, a NaN std draws no error bar."""
+    fig = Figure(figsize=(max(6.4, 1.2 * len(groups) * max(1, len(series)) / 3), 4.0), dpi=DPI)
+    ax = fig.add_subplot()
+    width = 0.8 / max(1, len(series))
+    x = np.arange(len(groups))
+    for i, (name, (means, stds)) in enumerate(series.items()):
+        means = np.asarray(means, dtype=np.float64)
+        offset = x - 0.4 + (i + 0.5) * width
+        ax.bar(offset, np.nan_to_num(means), width, yerr=np.nan_to_num(stds), label=name, capsize=2)
+        gone = np.isnan(means)
+        ax.plot(offset[gone], np.zeros(gone.sum()), "kx", markersize=6)
+    ax.set_xticks(x, list(groups))
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, path)
+
+
+def plot_intervals(
+    names: Sequence[str],
+    points: Sequence[tuple[float, float, float]],
+    path: str | Path,
+    xlabel: str,
+    reference: Sequence[float] | None = None,
+    reference_label: str = "reference",
+) -> Path:
+    """One row per name: a (point, low, high) interval; ``reference`` values as diamonds,
+    with a line at 1 (ratios)."""
+    fig = Figure(figsize=(6.4, 0.35 * len(names) + 1.2), dpi=DPI)
+    ax = fig.add_subplot()
+    y = np.arange(len(names))[::-1]
+    point, low, high = np.array(points, dtype=np.float64).reshape(-1, 3).T
+    errors = np.nan_to_num(np.stack([point - low, high - point]))
+    ax.errorbar(point, y, xerr=errors, fmt="o", capsize=3, label="this reproduction")
+    if reference is not None:
+        ax.plot(reference, y, "D", color="tab:orange", label=reference_label)
+        ax.axvline(1.0, color="0.6", lw=0.8)
+        ax.legend(fontsize=7)
+    ax.set_yticks(y, list(names))
+    ax.set_xlabel(xlabel)
     return _save(fig, path)
 
 

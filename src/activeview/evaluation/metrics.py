@@ -14,17 +14,23 @@ and the rest of its confident target-class detections are false positives.
   return (the sum of the T per-step rewards).
 - ``failure_rate``: share of episodes whose return is below ``FAILURE_RETURN`` (0.5).
 - ``histogram``: counts of episode returns in the bins ``[0, 1), [1, 2), ..., [T - 1, T]``.
+- ``episode_rewards``: every episode's return in rollout order (rounded to 1e-6), from which
+  interquartile means and bootstrap intervals are computed.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from activeview.evaluation.rollout import Rollout
 
 FAILURE_RETURN = 0.5
+# The scalar metrics, in the order tables and logs list them; each is a Metrics field.
+METRICS = ("reward_mean", "reward_std", "recall", "precision", "failure_rate")
 
 
 @dataclass(frozen=True)
@@ -42,6 +48,22 @@ class Metrics:
     precision: float
     failure_rate: float
     histogram: Histogram
+    episode_rewards: tuple[float, ...] | None = None  # None in reports written before them
+
+    def scalars(self) -> dict[str, float]:
+        """The :data:`METRICS` by name."""
+        return {name: float(getattr(self, name)) for name in METRICS}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Metrics:
+        rewards = data.get("episode_rewards")
+        histogram = data["histogram"]
+        return cls(
+            episodes=int(data["episodes"]),
+            **{name: float(data[name]) for name in METRICS},
+            histogram=Histogram(list(histogram["edges"]), list(histogram["counts"])),
+            episode_rewards=None if rewards is None else tuple(float(r) for r in rewards),
+        )
 
 
 def compute_metrics(records: Rollout) -> Metrics:
@@ -62,4 +84,5 @@ def compute_metrics(records: Rollout) -> Metrics:
         precision=true_positives / detections if detections else 0.0,
         failure_rate=float((returns < FAILURE_RETURN).mean()),
         histogram=Histogram(edges=edges.tolist(), counts=counts.tolist()),
+        episode_rewards=tuple(np.round(returns, 6).tolist()),
     )

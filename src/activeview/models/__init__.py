@@ -1,4 +1,5 @@
-"""Torch modules of the learned policies: observation encoders and the Decision Transformer."""
+"""The networks of the learned policies: observation encoders, the Decision Transformer and the
+Markov baselines' Q-network. Losses and training live in :mod:`activeview.algorithms`."""
 
 from activeview.models.decision_transformer import DecisionTransformer, DTConfig
 from activeview.models.encoders import (
@@ -7,6 +8,7 @@ from activeview.models.encoders import (
     ObservationEncoder,
     TargetEncoderConfig,
 )
+from activeview.models.q_network import QNetwork, QNetworkConfig
 
 __all__ = [
     "DTConfig",
@@ -14,5 +16,7 @@ __all__ = [
     "ImageEncoderConfig",
     "ObservationConfig",
     "ObservationEncoder",
+    "QNetwork",
+    "QNetworkConfig",
     "TargetEncoderConfig",
 ]

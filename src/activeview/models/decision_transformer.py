@@ -14,7 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from activeview.models.encoders import ObservationConfig, ObservationEncoder, check_keys
+from activeview.models.encoders import ObservationConfig, ObservationEncoder, require_keys
 
 TOKENS_PER_STEP = 3  # return-to-go, observation, action
 STEP_KEYS = ("rtg", "timestep", "action")
@@ -161,7 +161,7 @@ class DecisionTransformer(nn.Module):
 
     def forward(self, batch: Mapping[str, Tensor]) -> Tensor:
         encoded = "observation" in batch
-        check_keys(batch, STEP_KEYS + (() if encoded else self.observation.config.keys))
+        require_keys(batch, STEP_KEYS + (() if encoded else self.observation.config.keys))
         rtg = batch["rtg"]
         n_batch, steps = rtg.shape
         if steps > self.config.context:

@@ -116,7 +116,7 @@ class ObservationConfig:
         return "+".join(key.removeprefix("target_") for key in self.keys)
 
 
-def check_keys(batch: Mapping[str, Tensor], keys: Sequence[str]) -> None:
+def require_keys(batch: Mapping[str, Tensor], keys: Sequence[str]) -> None:
     """Raise a KeyError naming the first of ``keys`` missing from ``batch``."""
     for key in keys:
         if key not in batch:
@@ -315,7 +315,7 @@ class ObservationEncoder(nn.Module):
         return self.config.keys
 
     def forward(self, obs: Mapping[str, Tensor]) -> Tensor:
-        check_keys(obs, self.config.keys)
+        require_keys(obs, self.config.keys)
         features = []
         if self.rgb is not None:
             _check("rgb", obs["rgb"], "(N,3,H,W)", 4, uint8=True)
@@ -325,7 +325,7 @@ class ObservationEncoder(nn.Module):
             depth = obs["depth"].float() / self.config.max_depth
             features.append(self.depth(depth.clamp(0.0, 1.0)))
         if self.target is not None:
-            _check("target", obs["target"], "(N,5)", 2, uint8=False)
+            _check("target", obs["target"], "(N,9)", 2, uint8=False)
             features.append(self.target(obs["target"].float()))
         tokens = self.project(torch.cat(features, dim=1))
         if self.target_class is not None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
-from activeview.models.encoders import ObservationConfig, ObservationEncoder, check_keys
+from activeview.models.encoders import ObservationConfig, ObservationEncoder, require_keys
 from activeview.world.catalog import N_ACTIONS
 
 TIMESTEP = "timestep"
@@ -82,7 +82,7 @@ class QNetwork(nn.Module):
         return self.observation.keys + ((TIMESTEP,) if self.config.timestep else ())
 
     def forward(self, obs: Mapping[str, Tensor]) -> Tensor:
-        check_keys(obs, self.keys)
+        require_keys(obs, self.keys)
         token = self.observation(obs)
         if self.embed_timestep is not None:
             timestep = obs[TIMESTEP]

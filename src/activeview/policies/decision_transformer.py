@@ -14,6 +14,7 @@ from activeview.data.bank import SceneBank
 from activeview.envs.batched import Info, Observation
 from activeview.models.decision_transformer import DecisionTransformer
 from activeview.policies.base import Seed
+from activeview.utils.errors import ConfigError
 
 
 def observation_tensors(
@@ -60,7 +61,7 @@ class DecisionTransformerPolicy:
         self, bank: SceneBank, pose: np.ndarray, slot: np.ndarray, horizon: int, seed: Seed
     ) -> None:
         if horizon > self.model.config.horizon:
-            raise ValueError(
+            raise ConfigError(
                 f"the model was trained for horizon T={self.model.config.horizon}, "
                 f"cannot run episodes of {horizon} steps: evaluate with --horizon <= "
                 f"{self.model.config.horizon}"

@@ -15,6 +15,7 @@ from activeview.envs.batched import Info, Observation
 from activeview.models.q_network import TIMESTEP, QNetwork
 from activeview.policies.base import Seed
 from activeview.policies.decision_transformer import observation_tensors
+from activeview.utils.errors import ConfigError
 
 
 class MarkovPolicy:
@@ -43,7 +44,7 @@ class MarkovPolicy:
     ) -> None:
         trained = self.network.config.horizon
         if self.network.config.timestep and horizon > trained:
-            raise ValueError(
+            raise ConfigError(
                 f"the network was trained for horizon T={trained}, cannot run episodes of "
                 f"{horizon} steps: evaluate with --horizon <= {trained}"
             )

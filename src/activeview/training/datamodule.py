@@ -34,7 +34,7 @@ from activeview.training.buffer import (
 from activeview.training.collect import collect_trajectories
 from activeview.training.windows import (
     OBSERVATION_KEYS,
-    check_keys,
+    check_observation_keys,
     check_window_starts,
     gather_batch,
     gather_episodes,
@@ -385,7 +385,7 @@ class TrajectoryDataModule(L.LightningDataModule):
                 f"data.context ({self.context}) exceeds data.horizon ({self.horizon}): a window "
                 "cannot be longer than an episode"
             )
-        check_keys(self.keys)
+        check_observation_keys(self.keys)
         if self.batch_kind not in STREAMS:
             raise ValueError(
                 f"unknown data.batch_kind {self.batch_kind!r}: expected one of "

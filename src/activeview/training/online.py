@@ -25,11 +25,11 @@ import numpy as np
 from lightning.pytorch.callbacks import Callback
 
 from activeview.envs.batched import BatchedEnv
-from activeview.evaluation.metrics import compute_metrics
+from activeview.evaluation.report import summarize
 from activeview.evaluation.rollout import Rollout, rollout
 from activeview.training.buffer import Trajectories
+from activeview.utils.errors import ConfigError
 
-ONLINE_METRICS = ("reward_mean", "reward_std", "recall", "failure_rate")
 OFFLINE_CHECKPOINT = "offline.ckpt"
 
 
@@ -67,7 +67,7 @@ class OnlineConfig:
 
     def check_max_epochs(self, max_epochs: int | None) -> None:
         if max_epochs is not None and 0 <= max_epochs < self.epochs:
-            raise ValueError(
+            raise ConfigError(
                 f"trainer.max_epochs={max_epochs} ends before the online stage does: "
                 f"{self.start_epoch} offline epochs + one epoch per rollout need "
                 f"trainer.max_epochs >= {self.epochs} (or -1)"
@@ -107,9 +107,9 @@ class OnlineFinetuning(Callback):
         self.episodes_done += len(records.episode)
         pl_module.online = True
         self.rollout_seconds += time.perf_counter() - started
-        metrics = compute_metrics(records)
+        report = summarize(trainer.datamodule.bank, records, pl_module.hparams.method, "train")
         pl_module.log_dict(
-            {f"online/{name}": float(getattr(metrics, name)) for name in ONLINE_METRICS}
+            report.metrics("online", per_category=False)
             | {"online/episodes": float(self.episodes_done)}
         )
 

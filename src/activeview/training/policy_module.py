@@ -17,14 +17,13 @@ import torch
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import BatchedEnv
-from activeview.evaluation.evaluate import evaluate_policy, summarize
+from activeview.evaluation.evaluate import evaluate_policy
+from activeview.evaluation.report import EvaluationReport, summarize
 from activeview.evaluation.rollout import Rollout, rollout
 from activeview.models.encoders import ObservationConfig
 from activeview.policies.base import Policy
 from activeview.training.checkpoints import write_meta
 from activeview.utils.errors import UserError
-
-METRICS = ("reward_mean", "reward_std", "recall", "precision", "failure_rate")
 
 
 class TrainingDivergedError(UserError):
@@ -96,10 +95,7 @@ class PolicyModule(L.LightningModule):
             return
         records = gather_rollouts(self, self._val_rollouts)
         report = summarize(self.trainer.datamodule.bank, records, self.hparams.method, "val")
-        metrics = {f"val/{name}": report["overall"][name] for name in METRICS}
-        for category, values in report["categories"].items():
-            metrics |= {f"val/{category}/{name}": values[name] for name in METRICS}
-        self.log_dict(metrics, sync_dist=False, rank_zero_only=False)
+        self.log_dict(report.metrics("val"), sync_dist=False, rank_zero_only=False)
         self._val_rollouts = []
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
@@ -118,7 +114,7 @@ def evaluate_module(
     episodes: int,
     seed: int,
     horizon: int | None = None,
-) -> dict[str, Any]:
+) -> EvaluationReport:
     """:func:`evaluate_policy`'s report of the module's greedy policy, fed the views it reads,
     clipped as in training, over ``horizon`` steps (default: the module's)."""
     with torch.no_grad():

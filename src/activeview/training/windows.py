@@ -28,7 +28,7 @@ def check_window_starts(starts: str) -> None:
         )
 
 
-def check_keys(keys: Sequence[str]) -> None:
+def check_observation_keys(keys: Sequence[str]) -> None:
     unknown = [key for key in keys if key not in OBSERVATION_KEYS]
     if unknown or len(set(keys)) != len(keys):
         raise ValueError(
@@ -79,7 +79,7 @@ def gather_batch(
     Windows that run past the horizon are left-padded: padded positions hold zeros everywhere
     and ``mask`` False.
     """
-    check_keys(keys)
+    check_observation_keys(keys)
     if any(key in IMAGE_KEYS for key in keys) and not bank.has_images:
         raise ValueError("this scene bank was loaded without images: load it with images=True")
     horizon = trajectories.horizon
@@ -149,7 +149,7 @@ def gather_observations(
     clips it), ``target`` (N,9) float32 (the env's ``TARGET_FIELDS``) and ``target_class`` (N,)
     int64 (the layout of :func:`gather_batch`, unbatched).
     """
-    check_keys(keys)
+    check_observation_keys(keys)
     if any(key in IMAGE_KEYS for key in keys) and not bank.has_images:
         raise ValueError("this scene bank was loaded without images: load it with images=True")
     out: dict[str, np.ndarray] = {}

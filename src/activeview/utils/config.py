@@ -1,4 +1,5 @@
-"""Strict YAML-to-dataclass loading: unknown keys and mistyped values fail before any work."""
+"""Strict YAML-to-dataclass loading: unknown or missing keys and mistyped values fail before any
+work, as a one-line :class:`ConfigError` naming the key."""
 
 from __future__ import annotations
 
@@ -12,11 +13,9 @@ from typing import Any, TypeVar
 
 import yaml
 
+from activeview.utils.errors import ConfigError
+
 T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration problem; the message names the key and the fix."""
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
@@ -35,22 +34,40 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
 def from_mapping(cls: type[T], data: dict[str, Any], where: str) -> T:
     """Build dataclass ``cls`` from ``data``, recursing into nested dataclasses.
 
-    ``where`` is the dotted path of ``data`` in the file, used in error messages.
+    ``where`` is the dotted path of ``data`` in the file, used in error messages; "" is the
+    file's top level.
     """
     if not isinstance(data, dict):
-        raise ConfigError(f"{where} must be a mapping, got {type(data).__name__}")
+        raise ConfigError(f"{where or 'the file'} must be a mapping, got {type(data).__name__}")
     fields = {field.name: field for field in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(
-            f"unknown key {where}.{unknown[0]}: valid keys are {', '.join(sorted(fields))}"
+            f"unknown key {_key(where, unknown[0])}: valid keys are {', '.join(sorted(fields))}"
         )
+    required = [
+        name
+        for name, field in fields.items()
+        if field.init
+        and field.default is dataclasses.MISSING
+        and field.default_factory is dataclasses.MISSING
+    ]
+    absent = [name for name in required if name not in data]
+    if absent:
+        raise ConfigError(f"missing key {_key(where, absent[0])}: set it")
     hints = typing.get_type_hints(cls)
-    values = {name: _coerce(hints[name], value, f"{where}.{name}") for name, value in data.items()}
+    values = {name: _coerce(hints[name], value, _key(where, name)) for name, value in data.items()}
     try:
         return cls(**values)
     except (TypeError, ValueError) as error:
-        raise ConfigError(f"{where}: {error}") from None
+        message = str(error)
+        # A dataclass's own check may already name its key (``evaluation.episodes must be``).
+        known = not where or message.startswith(f"{where}.")
+        raise ConfigError(message if known else f"{where}: {message}") from None
+
+
+def _key(where: str, name: str) -> str:
+    return f"{where}.{name}" if where else name
 
 
 def _coerce(hint: Any, value: Any, where: str) -> Any:
@@ -63,6 +80,11 @@ def _coerce(hint: Any, value: Any, where: str) -> Any:
             return None
         inner = [option for option in options if option is not type(None)]
         return _coerce(inner[0], value, where)
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a mapping, got {value!r}")
+        _, item = typing.get_args(hint)
+        return {key: _coerce(item, element, f"{where}.{key}") for key, element in value.items()}
     if origin is tuple:
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{where} must be a list, got {value!r}")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from activeview.utils.errors import ConfigError
+
 CATEGORIES: tuple[str, ...] = ("bathroom", "bedroom", "kitchen", "living_room")
 
 # Detectable classes. A class's index is its detector label; never reorder, only append.
@@ -67,5 +69,5 @@ N_ACTIONS = len(ACTION_NAMES)
 def category_index(name: str) -> int:
     """Index of a room category; a clear error names the valid ones."""
     if name not in CATEGORIES:
-        raise ValueError(f"unknown category {name!r}: expected one of {', '.join(CATEGORIES)}")
+        raise ConfigError(f"unknown category {name!r}: expected one of {', '.join(CATEGORIES)}")
     return CATEGORIES.index(name)

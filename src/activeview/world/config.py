@@ -6,7 +6,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from activeview.utils.config import ConfigError, from_mapping, load_yaml, stable_hash
+from activeview.utils.config import from_mapping, load_yaml, stable_hash
+from activeview.utils.errors import ConfigError
 from activeview.world.catalog import CATEGORIES
 
 SPLITS: tuple[str, ...] = ("train", "val", "test")

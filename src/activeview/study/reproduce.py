@@ -1,6 +1,6 @@
 """Run a reproduction preset as MLflow runs of one experiment, then read them back for tables.
 
-Every planned run (:func:`activeview.training.presets.plan_runs`) that the experiment does not
+Every planned run (:func:`activeview.study.presets.plan_runs`) that the experiment does not
 already hold as FINISHED (matched by its method, category, seed and observation tags and its
 dataset) is run: reference policies (Random, Expert, Oracle) in this process, logged like a
 fit (tags, params, ``evaluation/<split>.json``, ``<split>/*`` metrics), and trained methods as
@@ -23,25 +23,27 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from mlflow.entities import Metric, Param
 from mlflow.tracking import MlflowClient
 
 from activeview.data import load_bank
 from activeview.evaluation.evaluate import evaluate
-from activeview.evaluation.paper import METHOD_NAMES
-from activeview.evaluation.tables import Reproduction, RunResult, write_tables
-from activeview.training.presets import (
+from activeview.evaluation.report import EvaluationReport
+from activeview.study.paper import METHOD_NAMES
+from activeview.study.presets import (
     PlannedRun,
     Preset,
     ablation_observation,
     plan_runs,
     table_observation,
 )
-from activeview.training.tracking import (
+from activeview.study.results import Reproduction, RunResult
+from activeview.study.tables import write_tables
+from activeview.tracking import (
     TrackingConfig,
     check_reachable,
+    ensure_experiment,
     find_runs,
     log_json,
     resolve_tracking_uri,
@@ -49,9 +51,6 @@ from activeview.training.tracking import (
 )
 
 RunKey = tuple[str, str, int, str]
-# The metrics a fit logs of its evaluation (activeview.cli.fit.evaluate_checkpoint).
-OVERALL_METRICS = ("reward_mean", "recall", "precision", "failure_rate")
-CATEGORY_METRICS = ("reward_mean", "failure_rate")
 PROGRESS_BAR = "MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR"
 _LOG_TAIL = 40  # lines of a failed run's log searched for its error
 
@@ -85,14 +84,7 @@ def open_store(preset: Preset) -> Store:
     config = TrackingConfig(root=str(root), experiment=preset.experiment)
     uri, artifact_location = resolve_tracking_uri(config)
     check_reachable(uri, config.timeout_s)
-    client = MlflowClient(uri)
-    found = client.get_experiment_by_name(preset.experiment)
-    if found is None:
-        experiment_id = client.create_experiment(
-            preset.experiment, artifact_location=artifact_location
-        )
-    else:
-        experiment_id = found.experiment_id
+    experiment_id = ensure_experiment(MlflowClient(uri), preset.experiment, artifact_location)
     return Store(uri, preset.experiment, experiment_id, root)
 
 
@@ -139,8 +131,10 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
             "evaluation.seed": str(evaluation.seed + run.seed),
         }
         client.log_batch(run_id, params=[Param(k, v) for k, v in params.items()])
-        log_json((client, run_id), report, f"evaluation/{evaluation.split}.json")
-        client.log_batch(run_id, metrics=_report_metrics(report, evaluation.split))
+        log_json((client, run_id), report.to_json(), f"evaluation/{evaluation.split}.json")
+        now = int(time.time() * 1000)
+        metrics = report.metrics(evaluation.split).items()
+        client.log_batch(run_id, metrics=[Metric(k, v, now, 0) for k, v in metrics])
     except Exception as error:
         client.set_terminated(run_id, "FAILED")
         return Outcome(run, "failed", time.perf_counter() - started, f"{error}")
@@ -148,18 +142,10 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
     return Outcome(run, "finished", time.perf_counter() - started)
 
 
-def _report_metrics(report: Mapping[str, Any], split: str) -> list[Metric]:
-    now = int(time.time() * 1000)
-    values = {f"{split}/{k}": report["overall"][k] for k in OVERALL_METRICS}
-    for category, metrics in report["categories"].items():
-        values |= {f"{split}/{category}/{k}": metrics[k] for k in CATEGORY_METRICS}
-    return [Metric(key, float(value), now, 0) for key, value in values.items()]
-
-
 # --- Trained methods ----------------------------------------------------------------------------
 
 
-def fit_command(run: PlannedRun, store: Store) -> list[str]:
+def fit_command_line(run: PlannedRun, store: Store) -> list[str]:
     """The ``activeview fit`` command line of a planned run, logging to ``store``."""
     assert run.config is not None
     return [
@@ -175,14 +161,14 @@ def fit_command(run: PlannedRun, store: Store) -> list[str]:
     ]
 
 
-def run_fit(run: PlannedRun, store: Store, logs: Path, threads: int) -> Outcome:
+def run_fit_process(run: PlannedRun, store: Store, logs: Path, threads: int) -> Outcome:
     """One ``activeview fit`` subprocess, its output in ``logs/<label>.log``."""
     started = time.perf_counter()
     log = logs / f"{run.label}.log"
     env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
     with log.open("w") as output:
         done = subprocess.run(
-            fit_command(run, store), stdout=output, stderr=subprocess.STDOUT, env=env
+            fit_command_line(run, store), stdout=output, stderr=subprocess.STDOUT, env=env
         )
     seconds = time.perf_counter() - started
     if done.returncode == 0:
@@ -233,13 +219,13 @@ def execute(
     fits = [run for run in runs if run.config is not None]
     threads = threads_per_worker(preset.workers)
     with ThreadPoolExecutor(max_workers=preset.workers) as pool:
-        futures = [pool.submit(run_fit, run, store, logs, threads) for run in fits]
+        futures = [pool.submit(run_fit_process, run, store, logs, threads) for run in fits]
         for future in as_completed(futures):
             done(future.result())
     return outcomes
 
 
-def collect(
+def read_results(
     preset: Preset,
     plan: Sequence[PlannedRun],
     store: Store,
@@ -273,14 +259,14 @@ def collect(
 
 def _download_report(
     store: Store, run_id: str, artifact: str, scratch: Path
-) -> tuple[dict[str, Any] | None, str]:
+) -> tuple[EvaluationReport | None, str]:
     scratch.mkdir(parents=True)
     try:
         with quiet_downloads():
             path = store.client.download_artifacts(run_id, artifact, str(scratch))
     except Exception as error:  # MLflow raises several kinds for a missing artifact
         return None, f"run {run_id} has no {artifact} ({type(error).__name__})"
-    return json.loads(Path(path).read_text()), ""
+    return EvaluationReport.from_json(json.loads(Path(path).read_text())), ""
 
 
 @contextmanager
@@ -372,7 +358,7 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     outcomes = execute(todo, preset, dataset, store, out / "logs", report)
     failures = {o.run.key: o.reason for o in outcomes if o.status == "failed"}
-    reproduction = collect(preset, plan, store, dataset, failures)
+    reproduction = read_results(preset, plan, store, dataset, failures)
     written = write_tables(reproduction, out, preset.bootstrap)
     written.append(write_run_list(out / "runs.csv", plan, reproduction, outcomes))
     return Summary(len(plan), len(plan) - len(todo), tuple(outcomes), reproduction, tuple(written))

@@ -10,12 +10,11 @@ from __future__ import annotations
 from typing import Literal
 
 import torch
+from torch import Tensor
 
-from activeview.models.encoders import ObservationConfig
-from activeview.models.q_network import QNetworkConfig
-from activeview.models.rl_losses import cql_regularizer, dqn_targets, td_loss
-from activeview.policies.markov import MarkovPolicy
-from activeview.training.markov import (
+from activeview.algorithms.cql import cql_regularizer
+from activeview.algorithms.functional import check_gamma, check_q, check_shape, td_loss
+from activeview.algorithms.markov import (
     DEFAULT_NETWORK,
     MarkovModule,
     check_non_negative,
@@ -24,6 +23,9 @@ from activeview.training.markov import (
     split_transitions,
     target_network,
 )
+from activeview.models.encoders import ObservationConfig
+from activeview.models.q_network import QNetworkConfig
+from activeview.policies.markov import MarkovPolicy
 
 
 class DQNModule(MarkovModule):
@@ -136,3 +138,31 @@ class DQNModule(MarkovModule):
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.model.parameters(), lr=self.hparams.learning_rate)
+
+
+def dqn_targets(
+    reward: Tensor,
+    done: Tensor,
+    next_q_target: Tensor,
+    gamma: float,
+    next_q_online: Tensor | None = None,
+) -> Tensor:
+    """TD targets y = r + gamma (1 - done) Q_target(s', a*) (B,).
+
+    DQN (Mnih et al. 2013): a* = argmax_a Q_target(s', a). Double DQN (van Hasselt et al.
+    2016, Sec. "Double DQN") when ``next_q_online`` is given: a* = argmax_a Q_online(s', a),
+    which decouples action selection from evaluation to reduce the max's overestimation.
+    """
+    check_gamma(gamma)
+    check_q("next_q_target", next_q_target)
+    batch = next_q_target.shape[:1]
+    check_shape("reward", reward, batch)
+    check_shape("done", done, batch)
+    if next_q_online is None:
+        next_value = next_q_target.max(dim=1).values  # (B,)
+    else:
+        check_shape("next_q_online", next_q_online, tuple(next_q_target.shape))
+        best = next_q_online.argmax(dim=1, keepdim=True)  # (B, 1)
+        next_value = next_q_target.gather(1, best).squeeze(1)  # (B,)
+    not_done = 1.0 - done.to(next_value.dtype)
+    return (reward + gamma * not_done * next_value).detach()

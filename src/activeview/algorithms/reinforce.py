@@ -11,17 +11,21 @@ from typing import Literal
 
 import torch
 import torch.nn.functional as F
+from torch import Tensor
 
-from activeview.models.encoders import ObservationConfig
-from activeview.models.q_network import QNetworkConfig
-from activeview.models.rl_losses import entropy, reinforce_loss
-from activeview.training.markov import (
+from activeview.algorithms.functional import check_gamma, check_shape, entropy
+from activeview.algorithms.markov import (
     DEFAULT_NETWORK,
     MarkovModule,
     check_non_negative,
     check_positive,
     check_unit,
 )
+from activeview.models.encoders import ObservationConfig
+from activeview.models.q_network import QNetworkConfig
+
+Baseline = Literal["none", "mean", "per_step_mean"]
+_EPS = 1e-8
 
 
 class ReinforceModule(MarkovModule):
@@ -48,7 +52,7 @@ class ReinforceModule(MarkovModule):
         observation: ObservationConfig = ObservationConfig(),
         learning_rate: float = 1e-3,
         gamma: float = 0.99,
-        baseline: Literal["none", "mean", "per_step_mean"] = "per_step_mean",
+        baseline: Baseline = "per_step_mean",
         normalize: bool = True,
         entropy_weight: float = 0.01,
         method: str = "reinforce",
@@ -91,3 +95,44 @@ class ReinforceModule(MarkovModule):
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.model.parameters(), lr=self.hparams.learning_rate)
+
+
+def discounted_returns_to_go(reward: Tensor, gamma: float) -> Tensor:
+    """Discounted returns-to-go G_t = sum_{t' >= t} gamma^(t' - t) r_t' (B, T)."""
+    check_gamma(gamma)
+    if reward.dim() != 2:
+        raise ValueError(f"reward must have shape (B, T), got {tuple(reward.shape)}")
+    steps = torch.arange(reward.shape[1], device=reward.device)
+    lag = steps[None, :] - steps[:, None]  # (T, T): t' - t
+    # an upper-triangular discount matrix: T is small and this avoids dividing by gamma^t
+    discount = torch.where(lag >= 0, gamma ** lag.clamp(min=0).to(reward.dtype), 0.0)
+    return reward @ discount.T
+
+
+def reinforce_loss(
+    log_prob: Tensor,
+    reward: Tensor,
+    gamma: float,
+    baseline: Baseline = "none",
+    normalize: bool = False,
+) -> Tensor:
+    """REINFORCE loss -mean(log pi(a_t|s_t) * (G_t - b)) over the B x T taken actions (scalar).
+
+    Williams 1992 with returns-to-go G_t (causality); Ammirato et al. 2017 train their active
+    vision policy this way. ``baseline``: b = 0 (``none``), the batch mean of G (``mean``) or
+    its batch mean per time step (``per_step_mean``). ``normalize`` divides the advantages by
+    their standard deviation. Advantages are detached.
+    """
+    check_shape("log_prob", log_prob, tuple(reward.shape))
+    g = discounted_returns_to_go(reward, gamma)  # (B, T)
+    if baseline == "none":
+        advantage = g
+    elif baseline == "mean":
+        advantage = g - g.mean()
+    elif baseline == "per_step_mean":
+        advantage = g - g.mean(dim=0, keepdim=True)
+    else:
+        raise ValueError(f"baseline must be 'none', 'mean' or 'per_step_mean', got {baseline!r}")
+    if normalize:
+        advantage = advantage / (advantage.std(correction=0) + _EPS)
+    return -(log_prob * advantage.detach()).mean()

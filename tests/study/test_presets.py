@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from activeview.data.storage import MANIFEST, SCHEMA_VERSION
-from activeview.evaluation.paper import LEARNED_METHODS, METHOD_NAMES
-from activeview.training.presets import load_preset, observation_tag, plan_runs
+from activeview.study.paper import LEARNED_METHODS, METHOD_NAMES
+from activeview.study.presets import load_preset, observation_tag, plan_runs
 from activeview.utils.errors import UserError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -102,13 +102,13 @@ def test_observation_tags_follow_the_config_and_the_nulled_encoders():
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"not_a_key": 1}, "unknown key 'not_a_key': use dataset, experiment"),
+        ({"not_a_key": 1}, "unknown key not_a_key: valid keys are ablation, bootstrap"),
         ({"methods": ["random", "ppo"]}, "unknown method 'ppo' in methods: use random, expert"),
         (
             {"categories": ["bedroom"]},
-            "unknown category 'bedroom' in categories: use bathroom, kitchen",
+            "category 'bedroom' is not in dataset",
         ),
-        ({"seeds": [0, 0]}, "seeds must be a list of distinct integers >= 0"),
+        ({"seeds": [0, 0]}, "seeds must be distinct integers >= 0, got [0, 0]"),
         ({"workers": 0}, "workers must be a positive integer"),
         (
             {"configs": {"expert": "x.yaml"}},
@@ -133,9 +133,9 @@ def test_observation_tags_follow_the_config_and_the_nulled_encoders():
         ),
         (
             {"evaluation": {"episodes": 0}},
-            "evaluation needs a split of train, val, test and episodes >= 1",
+            "evaluation.episodes must be >= 1, got 0",
         ),
-        ({"evaluation": {"runs": 3}}, "evaluation takes the keys split, episodes, seed"),
+        ({"evaluation": {"runs": 3}}, "unknown key evaluation.runs: valid keys are episodes, offline_stage"),
     ],
     ids=[
         "key",

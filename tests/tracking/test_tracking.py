@@ -16,8 +16,8 @@ from matplotlib.figure import Figure
 from mlflow.tracking import MlflowClient
 from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH
 
-from activeview.training import tracking
-from activeview.training.tracking import (
+from activeview import tracking
+from activeview.tracking import (
     TrackingConfig,
     TrackingError,
     category_tag,
@@ -26,12 +26,11 @@ from activeview.training.tracking import (
     find_runs,
     flatten_params,
     git_state,
-    log_figure,
     log_file,
     log_json,
     log_params,
+    log_plot,
     make_logger,
-    read_run,
     resolve_tracking_uri,
     run_tags,
 )
@@ -173,6 +172,13 @@ def test_server_without_the_mlflow_api_is_named_as_such(server: _Server) -> None
 # --- A run's content, logged and read back ------------------------------------------------------
 
 
+def draw_loss(path: Path) -> Path:
+    figure = Figure(figsize=(2, 2))
+    figure.add_subplot().plot([0, 1], [1, 0.5])
+    figure.savefig(path)
+    return path
+
+
 def test_logged_run_reads_back_exactly(
     store: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -190,14 +196,12 @@ def test_logged_run_reads_back_exactly(
     logger.log_metrics({"train/loss": 0.5, "val/return": 2.5}, step=1)
     log_params(logger, params)
     log_json(logger, {"return": 2.5, "per_category": {"kitchen": 1.5}}, "eval/test.json")
-    figure = Figure(figsize=(2, 2))
-    figure.add_subplot().plot([0, 1], [1, 0.5])
-    log_figure(logger, figure, "figures/loss.png")
+    log_plot(logger, draw_loss, "figures/loss.png")
     log_file(logger, note, "notes")
     logger.finalize("success")
 
     uri, _ = resolve_tracking_uri(config)
-    run = read_run(uri, logger.run_id, metric_keys=["train/loss"])
+    (run,) = find_runs(uri, "roundtrip", metric_keys=["train/loss"])
     assert run.status == "FINISHED" and run.name == "dt-seed0"
     assert run.tags == tags
     assert run.params == {"model.dt.n_layer": "3", "long": "x" * MAX_PARAM_VAL_LENGTH}
@@ -236,37 +240,26 @@ def test_an_experiment_made_by_a_parallel_run_is_joined_not_an_error(store: Path
     uri, artifacts = resolve_tracking_uri(TrackingConfig(root=str(store)))
 
     class Racing(MlflowClient):
-        """Another process creates the experiment between the lookup and the create."""
+        """Another process creates the experiment between the first lookup and the create."""
+
+        raced = False
 
         def get_experiment_by_name(self, name: str):
-            found = super().get_experiment_by_name(name)
-            if found is None:
+            if not self.raced:
+                self.raced = True
                 MlflowClient(uri).create_experiment(name, artifact_location=artifacts)
-            return None
+                return None
+            return super().get_experiment_by_name(name)
 
-    ensure_experiment(Racing(uri), "raced", artifacts)
-    ensure_experiment(MlflowClient(uri), "raced", artifacts)
-    assert MlflowClient(uri).get_experiment_by_name("raced") is not None
+    joined = ensure_experiment(Racing(uri), "raced", artifacts)
+    assert joined == MlflowClient(uri).get_experiment_by_name("raced").experiment_id
+    assert ensure_experiment(MlflowClient(uri), "raced", artifacts) == joined
 
 
 def test_reading_a_store_that_does_not_exist_fails(tmp_path: Path) -> None:
     with pytest.raises(TrackingError, match="no MLflow store"):
-        read_run(f"sqlite:///{tmp_path}/mlflow.db", "0" * 32)
+        find_runs(f"sqlite:///{tmp_path}/mlflow.db", "activeview")
     assert not (tmp_path / "mlflow.db").exists()
-
-
-def test_pyplot_figures_are_closed_after_logging(store: Path) -> None:
-    from matplotlib import pyplot
-
-    uri, artifacts = resolve_tracking_uri(TrackingConfig(root=str(store)))
-    client = MlflowClient(uri)
-    experiment = client.create_experiment("figures", artifact_location=artifacts)
-    run_id = client.create_run(experiment).info.run_id
-    figure = pyplot.figure()
-    log_figure((client, run_id), figure, "plot.svg")
-    assert not pyplot.fignum_exists(figure.number)
-    with pytest.raises(ValueError, match="no suffix"):
-        log_figure((client, run_id), Figure(), "plot")
 
 
 # --- Params and tags ----------------------------------------------------------------------------

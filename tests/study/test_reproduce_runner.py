@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from activeview.training.presets import PlannedRun
-from activeview.training.reproduce import (
+from activeview.study.presets import PlannedRun
+from activeview.study.reproduce import (
     Store,
     error_line,
-    fit_command,
+    fit_command_line,
     threads_per_worker,
 )
 
@@ -16,7 +16,7 @@ from activeview.training.reproduce import (
 def test_the_fit_command_logs_to_the_reproductions_experiment(tmp_path):
     run = PlannedRun("dqn", "kitchen", 1, "rgb+depth+target+class", Path("dqn.yaml"), ("--a", "1"))
     store = Store("sqlite:///x.db", "exp", "1", tmp_path)
-    command = fit_command(run, store)
+    command = fit_command_line(run, store)
     assert command[1:4] == ["-m", "activeview.cli.main", "fit"]
     assert command[4:8] == ["--config", "dqn.yaml", "--a", "1"]
     assert command[-6:] == [

@@ -1,4 +1,4 @@
-"""RL baseline losses on tiny hand-computed batches (expected values derived in the comments)."""
+"""The Markov baselines' losses on tiny hand-computed batches (expected values in comments)."""
 
 from __future__ import annotations
 
@@ -8,18 +8,15 @@ import pytest
 import torch
 from torch import nn
 
-from activeview.models.rl_losses import (
-    cql_regularizer,
+from activeview.algorithms.cql import cql_regularizer
+from activeview.algorithms.dqn import dqn_targets
+from activeview.algorithms.functional import entropy, soft_update, td_loss
+from activeview.algorithms.reinforce import discounted_returns_to_go, reinforce_loss
+from activeview.algorithms.sac import (
     default_target_entropy,
     discrete_sac_actor_loss,
     discrete_sac_alpha_loss,
     discrete_sac_critic_target,
-    dqn_targets,
-    entropy,
-    reinforce_loss,
-    returns_to_go,
-    soft_update,
-    td_loss,
 )
 
 LN3 = math.log(3.0)
@@ -155,10 +152,11 @@ def test_default_target_entropy_is_a_fraction_of_the_uniform_entropy() -> None:
 # --- REINFORCE ---------------------------------------------------------------------------------
 
 
-def test_returns_to_go_are_discounted_suffix_sums() -> None:
+def test_discounted_returns_to_go_are_discounted_suffix_sums() -> None:
     # gamma 0.5: [1 + 0.5 * 2 + 0.25 * 4, 2 + 0.5 * 4, 4]
-    torch.testing.assert_close(returns_to_go(t([1.0, 2.0, 4.0]), 0.5), t([3.0, 4.0, 4.0]))
-    torch.testing.assert_close(returns_to_go(t([1.0, 2.0, 4.0]), 0.0), t([1.0, 2.0, 4.0]))
+    rewards = t([1.0, 2.0, 4.0])
+    torch.testing.assert_close(discounted_returns_to_go(rewards, 0.5), t([3.0, 4.0, 4.0]))
+    torch.testing.assert_close(discounted_returns_to_go(rewards, 0.0), rewards)
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,7 @@ request up to ``MLFLOW_HTTP_REQUEST_TIMEOUT`` = 120 s). Once the probe passes th
 left alone on purpose: a server restart in the middle of a long run should stall logging, not
 kill the training; set the two variables to fail faster instead.
 
-Only training and CLI code import this module: models know nothing of MLflow.
+Only training, study and CLI code import this module: models know nothing of MLflow.
 """
 
 from __future__ import annotations
@@ -20,26 +20,26 @@ import dataclasses
 import json
 import os
 import subprocess
-import sys
 import tempfile
 import urllib.error
 import urllib.request
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import Any
 from urllib.parse import urlparse
 from urllib.request import url2pathname
 
+import mlflow
 from lightning.pytorch.loggers import MLFlowLogger
-from matplotlib.figure import Figure
 from mlflow.entities import Param, Run
 from mlflow.exceptions import MlflowException
 from mlflow.protos.databricks_pb2 import RESOURCE_ALREADY_EXISTS, ErrorCode
 from mlflow.tracking import MlflowClient
 from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH, MAX_PARAMS_TAGS_PER_BATCH
 
-from activeview.utils.errors import UserError
+from activeview.utils.errors import ConfigError, UserError
 from activeview.world.catalog import CATEGORIES
 
 EMBEDDED_DB = "mlflow.db"
@@ -217,15 +217,18 @@ def make_logger(
     )
 
 
-def ensure_experiment(client: MlflowClient, name: str, artifact_location: str | None) -> None:
-    """Create experiment ``name`` unless it exists; runs started together may race to it."""
-    if client.get_experiment_by_name(name) is not None:
-        return
+def ensure_experiment(client: MlflowClient, name: str, artifact_location: str | None) -> str:
+    """The id of experiment ``name``, created unless it exists; runs started together may race
+    to create it, and all of them then join the one that won."""
+    found = client.get_experiment_by_name(name)
+    if found is not None:
+        return found.experiment_id
     try:
-        client.create_experiment(name, artifact_location=artifact_location)
+        return client.create_experiment(name, artifact_location=artifact_location)
     except MlflowException as error:
         if error.error_code != ErrorCode.Name(RESOURCE_ALREADY_EXISTS):
             raise
+    return client.get_experiment_by_name(name).experiment_id
 
 
 def run_tags(
@@ -248,7 +251,7 @@ def category_tag(categories: Sequence[str] | None) -> str:
     categories = list(categories or ())
     unknown = [name for name in categories if name not in CATEGORIES]
     if unknown:
-        raise ValueError(
+        raise ConfigError(
             f"category {unknown[0]!r} is not a room category: use {', '.join(CATEGORIES)}"
         )
     chosen = [name for name in CATEGORIES if name in categories]
@@ -324,34 +327,38 @@ def log_params(target: RunHandle, params: Mapping[str, str]) -> None:
 
 def log_json(target: RunHandle, obj: Any, artifact_path: str) -> None:
     """Write ``obj`` as indented JSON to the run's ``artifact_path`` (e.g. "eval/test.json")."""
+    text = json.dumps(obj, indent=2, sort_keys=True, default=_to_builtin) + "\n"
+    log_text(target, text, artifact_path)
+
+
+def log_text(target: RunHandle, text: str, artifact_path: str) -> None:
+    """Write ``text`` to the run's ``artifact_path`` (e.g. "config.yaml")."""
     client, run_id = _client_and_run(target)
     directory, name = _split_artifact_path(artifact_path)
-    text = json.dumps(obj, indent=2, sort_keys=True, default=_to_builtin) + "\n"
     with tempfile.TemporaryDirectory() as tmp:
         local = Path(tmp) / name
         local.write_text(text)
         client.log_artifact(run_id, str(local), directory)
 
 
-def log_figure(target: RunHandle, figure: Figure, artifact_path: str, dpi: int = 100) -> None:
-    """Save ``figure`` to the run's ``artifact_path`` (format from its suffix), then close it."""
-    client, run_id = _client_and_run(target)
+def log_plot(target: RunHandle, draw: Callable[[Path], Path], artifact_path: str) -> None:
+    """Log the PNG that ``draw(path)`` writes, drawn in a scratch directory."""
+    directory, name = _split_artifact_path(artifact_path)
+    with tempfile.TemporaryDirectory() as tmp:
+        log_file(target, draw(Path(tmp) / name), directory)
+
+
+@contextmanager
+def scoped_tracking_uri() -> Iterator[None]:
+    """Undo the ``MLFLOW_TRACKING_URI`` that MLFlowLogger exports (``mlflow.set_tracking_uri``).
+
+    Otherwise a later fit in the same process would log to this run's store, not its own.
+    """
+    before = os.environ.get("MLFLOW_TRACKING_URI")
     try:
-        directory, name = _split_artifact_path(artifact_path)
-        if not PurePosixPath(name).suffix:
-            raise ValueError(
-                f"figure artifact path {artifact_path!r} has no suffix: "
-                "end it in .png, .pdf or .svg"
-            )
-        with tempfile.TemporaryDirectory() as tmp:
-            local = Path(tmp) / name
-            figure.savefig(local, dpi=dpi, bbox_inches="tight")
-            client.log_artifact(run_id, str(local), directory)
+        yield
     finally:
-        # pyplot keeps its figures alive until closed; a bare Figure needs nothing.
-        pyplot = sys.modules.get("matplotlib.pyplot")
-        if pyplot is not None:
-            pyplot.close(figure)
+        mlflow.set_tracking_uri(before)
 
 
 def log_file(target: RunHandle, path: str | Path, artifact_dir: str | None = None) -> None:
@@ -389,14 +396,6 @@ def _to_builtin(value: Any) -> Any:
 
 
 # --- Reading runs back --------------------------------------------------------------------------
-
-
-def read_run(
-    uri: str, run_id: str, metric_keys: Iterable[str] = (), timeout_s: float = 5.0
-) -> RunRecord:
-    """Everything run ``run_id`` holds, with the full history of the ``metric_keys``."""
-    client = _reader(uri, timeout_s)
-    return _record(client, client.get_run(run_id), tuple(metric_keys))
 
 
 def find_runs(

@@ -9,6 +9,10 @@ import torch
 import yaml
 from mlflow import MlflowClient
 
+from activeview.algorithms.cql import cql_regularizer
+from activeview.algorithms.dqn import DQNModule
+from activeview.algorithms.markov import MarkovModule
+from activeview.algorithms.sac import SACModule
 from activeview.cli.fit import fit
 from activeview.data.storage import read_manifest
 from activeview.envs.batched import BatchedEnv
@@ -16,15 +20,11 @@ from activeview.envs.episodes import select_episodes
 from activeview.models import ImageEncoderConfig, ObservationConfig, TargetEncoderConfig
 from activeview.models.decision_transformer import DTConfig
 from activeview.models.q_network import QNetwork, QNetworkConfig
-from activeview.models.rl_losses import cql_regularizer
 from activeview.policies.decision_transformer import observation_tensors
 from activeview.policies.markov import MarkovPolicy
+from activeview.tracking import TrackingConfig, find_runs, resolve_tracking_uri
 from activeview.training.checkpoints import load_module
 from activeview.training.datamodule import TrajectoryDataModule
-from activeview.training.markov import MarkovModule
-from activeview.training.q_learning import DQNModule
-from activeview.training.sac import SACModule
-from activeview.training.tracking import TrackingConfig, find_runs, resolve_tracking_uri
 from activeview.training.windows import gather_episodes, gather_transitions
 
 KEYS = ("rgb", "depth", "target", "target_class")
@@ -324,16 +324,16 @@ def test_every_baseline_config_trains_validates_and_evaluates(
     args = ["--config", str(EXPERIMENTS / f"{name}.yaml"), "--config", str(path)]
     args += ["--data.dataset", str(tiny_dataset), "--tracking.root", str(tracking_root)]
     report = fit(args).report
-    assert report["policy"] == name.replace("_", "-")
-    assert 0.0 <= report["overall"]["reward_mean"] <= T
+    assert report.policy == name.replace("_", "-")
+    assert 0.0 <= report.overall.reward_mean <= T
     (run,) = find_runs(store_uri(tracking_root), config["tracking"]["experiment"])
-    assert run.tags["method"] == report["policy"]
+    assert run.tags["method"] == report.policy
     assert "val/reward_mean" in run.metrics and "test/reward_mean" in run.metrics
     if config["online"] is not None:
         assert run.metrics["online/episodes"] == 4
-    checkpoint = tracking_root / "checkpoints" / run.run_id / report["checkpoint"]
+    checkpoint = tracking_root / "checkpoints" / run.run_id / report.checkpoint
     module = load_module(checkpoint, read_manifest(tiny_dataset)["world_hash"])
-    assert isinstance(module, MarkovModule) and module.hparams.method == report["policy"]
+    assert isinstance(module, MarkovModule) and module.hparams.method == report.policy
     assert module.context == 1 and module.horizon == T
     assert module.batch_kind == ("episodes" if name == "reinforce" else "transitions")
     assert isinstance(module.policy(), MarkovPolicy)

@@ -43,7 +43,7 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     fit.add_argument("--lr", type=float, default=TRAIN.lr)
     fit.add_argument("--seed", type=int, default=TRAIN.seed)
     fit.add_argument("--threads", type=int, default=None, help="torch CPU threads")
-    fit.set_defaults(func=fit_command)
+    fit.set_defaults(func=detector_fit_command)
 
     evaluate = commands.add_parser("evaluate", help="COCO mAP of a detector on held-out plans")
     evaluate.add_argument(
@@ -56,10 +56,10 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--views", type=int, default=2_000, help="views per split")
     evaluate.add_argument("--seed", type=int, default=1, help="seed of the evaluated poses")
     evaluate.add_argument("--threads", type=int, default=None, help="torch CPU threads")
-    evaluate.set_defaults(func=evaluate_command)
+    evaluate.set_defaults(func=detector_evaluate_command)
 
 
-def fit_command(args: argparse.Namespace) -> int:
+def detector_fit_command(args: argparse.Namespace) -> int:
     """Render training views, train, score val and test plans, write the weights and their card."""
     _set_threads(args.threads)
     world = load_world_config(args.world)
@@ -86,7 +86,7 @@ def fit_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def evaluate_command(args: argparse.Namespace) -> int:
+def detector_evaluate_command(args: argparse.Namespace) -> int:
     """Print COCO mAP, mAP@50 and per-class AP of a detector on renders of the given splits."""
     _set_threads(args.threads)
     world = load_world_config(args.world)

@@ -1,7 +1,7 @@
 """The paper's Table I, Table II and Figure 3 from evaluation reports, as Markdown, CSV and PNG.
 
-Input is one :class:`RunResult` per planned run (method, category, seed, observation), holding
-its evaluation report (the ``activeview evaluate --json`` format) or ``None`` when the run is
+Input is a :class:`~activeview.study.results.Reproduction`: one run result per planned run
+(method, category, seed, observation), holding its evaluation report or ``None`` when the run is
 missing (crashed, or never ran). A missing run is never dropped silently: a cell built from
 fewer seeds than planned says so, a cell without any run reads ``missing``, and every table
 lists the missing runs below it.
@@ -11,171 +11,44 @@ Statistics over seeds: the mean of the per-seed values and the sample standard d
 with one seed there is no std and the cell says ``n=1``. The interquartile mean (IQM) and its
 95% bootstrap interval pool seeds and episodes (:mod:`activeview.evaluation.statistics`,
 hierarchical: seeds, then episodes within each); it needs the per-episode rewards of a report
-(``episode_rewards`` in a category's metrics, which every report since they were added has), and
-reads ``n/a`` for reports without them.
+(``episode_rewards`` of a category's metrics, which every report since they were added has), and
+reads ``n/a`` for reports without them. :mod:`activeview.evaluation.figures` draws the charts.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
-from activeview.evaluation.evaluate import EPISODE_REWARDS
-from activeview.evaluation.figures import DPI, plot_reward_histograms
-from activeview.evaluation.paper import (
+from activeview.evaluation.figures import plot_grouped_bars, plot_intervals, plot_reward_histograms
+from activeview.evaluation.metrics import Histogram
+from activeview.evaluation.statistics import Interval, interval_estimate, ratio_to_reference
+from activeview.study.paper import (
     ABLATION_VARIANTS,
     FIGURE_3_METHODS,
-    METHOD_NAMES,
     TABLE_I,
     paper_ratio_to_expert,
 )
-from activeview.evaluation.statistics import Interval, interval_estimate, ratio_to_reference
+from activeview.study.results import (
+    BootstrapConfig,
+    Reproduction,
+    RunResult,
+    SeedSummary,
+    Table,
+    display,
+    seed_summary,
+)
 
-TABLE_METRICS = ("recall", "precision", "reward_mean")
+TABLE_METRICS = ("recall", "precision", "reward_mean")  # Table I's columns, as in the paper
 ALL = "all"  # the column of every category pooled
 
 
-@dataclass(frozen=True)
-class RunResult:
-    """One planned run and what it produced."""
-
-    method: str
-    category: str
-    seed: int
-    observation: str  # the run's observation tag, e.g. "rgb+depth+target+class"
-    report: Mapping[str, Any] | None  # None: the run is missing
-    reason: str = ""  # why it is missing (e.g. "exit code 1: <its last error line>")
-
-    @property
-    def label(self) -> str:
-        return f"{display(self.method)} {self.category} seed {self.seed} ({self.observation})"
-
-    def metrics(self) -> Mapping[str, Any]:
-        """This run's metrics of its own category."""
-        if self.report is None:
-            raise ValueError(f"{self.label} is missing")
-        return self.report["categories"][self.category]
-
-
-@dataclass(frozen=True)
-class Reproduction:
-    """All planned runs and the roles they play in the tables."""
-
-    results: tuple[RunResult, ...]
-    methods: tuple[str, ...]  # Table I's rows (method tags), in order
-    categories: tuple[str, ...]
-    seeds: tuple[int, ...]
-    observations: Mapping[str, str]  # method -> observation tag of its Table I runs
-    ablation_method: str | None = None
-    ablation: Mapping[str, str] = field(default_factory=dict)  # variant -> observation tag
-
-    def runs(self, method: str, category: str, observation: str | None = None) -> list[RunResult]:
-        """The planned runs of a cell, one per seed (missing ones included)."""
-        observation = self.observations[method] if observation is None else observation
-        return [
-            r
-            for r in self.results
-            if (r.method, r.category, r.observation) == (method, category, observation)
-        ]
-
-    @property
-    def missing(self) -> list[RunResult]:
-        return [r for r in self.results if r.report is None]
-
-
-@dataclass(frozen=True)
-class BootstrapConfig:
-    reps: int = 2000
-    confidence: float = 0.95
-    seed: int = 0
-
-
-@dataclass(frozen=True)
-class SeedSummary:
-    """A metric over the seeds of one cell: the values of the runs that exist."""
-
-    values: tuple[float, ...]
-    planned: int
-
-    @property
-    def n(self) -> int:
-        return len(self.values)
-
-    @property
-    def mean(self) -> float:
-        return float(np.mean(self.values)) if self.values else float("nan")
-
-    @property
-    def std(self) -> float:
-        return float(np.std(self.values, ddof=1)) if self.n >= 2 else float("nan")
-
-    def format(self, digits: int = 2, spread: bool = True) -> str:
-        if self.n == 0:
-            return "missing"
-        text = f"{self.mean:.{digits}f}"
-        if spread and self.n >= 2:
-            text += f" ± {self.std:.{digits}f}"
-        if self.n < self.planned:
-            return f"{text} ({self.n}/{self.planned} seeds)"
-        return f"{text} (n=1)" if spread and self.n == 1 else text
-
-
-@dataclass(frozen=True)
-class Table:
-    """A result table: formatted cells for Markdown, numbers for CSV, and notes."""
-
-    name: str  # file stem under the output folder
-    title: str
-    header: tuple[str, ...]
-    rows: tuple[tuple[str, ...], ...]
-    records: tuple[dict[str, Any], ...]  # one CSV row each
-    notes: tuple[str, ...] = ()
-
-    def markdown(self) -> str:
-        lines = [
-            f"### {self.title}",
-            "",
-            _md_row(self.header),
-            _md_row(("---",) * len(self.header)),
-        ]
-        lines += [_md_row(row) for row in self.rows]
-        if self.notes:
-            lines += ["", *(f"- {note}" for note in self.notes)]
-        return "\n".join(lines) + "\n"
-
-    def csv(self) -> str:
-        if not self.records:
-            return ""
-        columns = list(dict.fromkeys(key for record in self.records for key in record))
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, columns, lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(self.records)
-        return buffer.getvalue()
-
-
-def display(method: str) -> str:
-    """The paper's name of a method tag (the tag itself for methods the paper has not)."""
-    return METHOD_NAMES.get(method, method)
-
-
-def _md_row(cells: Sequence[str]) -> str:
-    return "| " + " | ".join(cells) + " |"
-
-
-def seed_summary(runs: Sequence[RunResult], value: Callable[[RunResult], float]) -> SeedSummary:
-    return SeedSummary(tuple(value(r) for r in runs if r.report is not None), len(runs))
-
-
 def _metric(name: str) -> Callable[[RunResult], float]:
-    return lambda run: float(run.metrics()[name])
+    return lambda run: float(getattr(run.metrics(), name))
 
 
 def _missing_notes(runs: Sequence[RunResult]) -> list[str]:
@@ -296,32 +169,32 @@ def table_two(reproduction: Reproduction) -> Table | None:
 # --- Figure 3 -----------------------------------------------------------------------------------
 
 
-def figure_three(reproduction: Reproduction) -> tuple[Table, dict[str, dict[str, Any]]]:
+def figure_three(reproduction: Reproduction) -> tuple[Table, dict[str, Histogram]]:
     """Share of episodes per episode-reward bin of Figure 3's policies, pooled over categories
-    and seeds; also the pooled histograms as reports for :func:`plot_reward_histograms`."""
+    and seeds; also the pooled histograms by display name, for :func:`plot_reward_histograms`."""
     methods = [m for m in FIGURE_3_METHODS if m in reproduction.methods]
-    pooled: dict[str, dict[str, Any]] = {}
+    pooled: dict[str, Histogram] = {}
     used: list[RunResult] = []
     edges: list[int] | None = None
     for method in methods:
         runs = [r for c in reproduction.categories for r in reproduction.runs(method, c)]
         used += runs
-        histograms = [r.metrics()["histogram"] for r in runs if r.report is not None]
+        histograms = [r.metrics().histogram for r in runs if r.report is not None]
         if not histograms:
             continue
-        edges = list(histograms[0]["edges"])
-        counts = np.sum([h["counts"] for h in histograms], axis=0)
-        pooled[display(method)] = {"overall": {"histogram": {"edges": edges, "counts": counts}}}
+        edges = list(histograms[0].edges)
+        counts = np.sum([h.counts for h in histograms], axis=0)
+        pooled[display(method)] = Histogram(edges, counts.tolist())
     header = ("episode reward", *(display(m) for m in methods))
     rows, records = [], []
     for b in range(len(edges) - 1 if edges else 0):
         shares = {}
         for method in methods:
-            histogram = pooled.get(display(method), {}).get("overall", {}).get("histogram")
+            histogram = pooled.get(display(method))
             if histogram is None:
                 shares[method] = float("nan")
                 continue
-            counts = np.asarray(histogram["counts"], dtype=np.float64)
+            counts = np.asarray(histogram.counts, dtype=np.float64)
             shares[method] = float(counts[b] / max(1.0, counts.sum()))
         last = b == len(edges) - 2
         label = f"[{edges[b]}, {edges[b + 1]}{']' if last else ')'}"
@@ -366,7 +239,7 @@ def episode_scores(runs: Sequence[RunResult], categories: Sequence[str]) -> np.n
         if len(parts) < len(categories) or any(r.report is None for r in parts):
             rows.append(None)
             continue
-        rewards = [r.metrics().get(EPISODE_REWARDS) for r in parts]
+        rewards = [r.metrics().episode_rewards for r in parts]
         if any(x is None for x in rewards):
             return None
         rows.append(np.concatenate([np.asarray(x, dtype=np.float64) for x in rewards]))
@@ -601,104 +474,50 @@ def write_tables(
 
 
 def _draw_table_one(reproduction: Reproduction, _table: Table, path: Path) -> Path:
-    series = {}
-    for method in reproduction.methods:
-        summaries = [
-            seed_summary(reproduction.runs(method, c), _metric("reward_mean"))
-            for c in reproduction.categories
-        ]
-        series[display(method)] = summaries
-    return _grouped_bars(
-        reproduction.categories, series, path, "episode reward (mean ± std over seeds)"
-    )
+    series = {
+        display(method): _bars([reproduction.runs(method, c) for c in reproduction.categories])
+        for method in reproduction.methods
+    }
+    ylabel = "episode reward (mean ± std over seeds)"
+    return plot_grouped_bars(reproduction.categories, series, path, ylabel)
 
 
 def _draw_table_two(reproduction: Reproduction, _table: Table, path: Path) -> Path:
-    method = reproduction.ablation_method
+    method, categories = reproduction.ablation_method, reproduction.categories
     series = {
-        ABLATION_VARIANTS[v]: [
-            seed_summary(
-                reproduction.runs(method, c, reproduction.ablation[v]), _metric("reward_mean")
-            )
-            for c in reproduction.categories
-        ]
+        ABLATION_VARIANTS[v]: _bars(
+            [reproduction.runs(method, c, reproduction.ablation[v]) for c in categories]
+        )
         for v in ABLATION_VARIANTS
         if v in reproduction.ablation
     }
-    return _grouped_bars(reproduction.categories, series, path, f"{display(method)} episode reward")
+    ylabel = f"{display(method)} episode reward"
+    return plot_grouped_bars(reproduction.categories, series, path, ylabel)
 
 
-def _grouped_bars(
-    groups: Sequence[str],
-    series: Mapping[str, Sequence[SeedSummary]],
-    path: Path,
-    ylabel: str,
-) -> Path:
-    """Bars per group and series with std error bars; a missing value is marked with an x."""
-    fig = Figure(figsize=(max(6.4, 1.2 * len(groups) * max(1, len(series)) / 3), 4.0), dpi=DPI)
-    ax = fig.add_subplot()
-    width = 0.8 / max(1, len(series))
-    x = np.arange(len(groups))
-    for i, (name, summaries) in enumerate(series.items()):
-        means = np.array([s.mean for s in summaries])
-        stds = np.nan_to_num([s.std for s in summaries])
-        offset = x - 0.4 + (i + 0.5) * width
-        ax.bar(offset, np.nan_to_num(means), width, yerr=stds, label=name, capsize=2)
-        gone = np.isnan(means)
-        ax.plot(offset[gone], np.zeros(gone.sum()), "kx", markersize=6)
-    ax.set_xticks(x, list(groups))
-    ax.set_ylabel(ylabel)
-    ax.legend(fontsize=7, ncol=2)
-    return _save(fig, path)
+def _bars(cells: Sequence[Sequence[RunResult]]) -> tuple[list[float], list[float]]:
+    """(means, stds) over seeds of the reward of each cell's runs."""
+    summaries = [seed_summary(runs, _metric("reward_mean")) for runs in cells]
+    return [s.mean for s in summaries], [s.std for s in summaries]
 
 
 def _draw_iqm(_reproduction: Reproduction, table: Table, path: Path) -> Path:
     pooled = [r for r in table.records if r["category"] == ALL]
-    return _interval_plot(
+    return plot_intervals(
         [display(r["method"]) for r in pooled],
         [(r["point"], r["low"], r["high"]) for r in pooled],
         path,
         "IQM of the episode reward, all categories (95% CI)",
-        None,
     )
 
 
 def _draw_comparison(_reproduction: Reproduction, table: Table, path: Path) -> Path:
     means = [r for r in table.records if r["category"] == "mean"]
-    return _interval_plot(
+    return plot_intervals(
         [display(r["method"]) for r in means],
         [(r["ratio"], r["low"], r["high"]) for r in means],
         path,
         "mean ratio to the Expert over the categories",
         [r["paper_ratio"] for r in means],
+        "paper (Table I)",
     )
-
-
-def _interval_plot(
-    names: Sequence[str],
-    points: Sequence[tuple[float, float, float]],
-    path: Path,
-    xlabel: str,
-    paper: Sequence[float] | None,
-) -> Path:
-    """One row per name: the point with its interval; the paper's value as a diamond."""
-    fig = Figure(figsize=(6.4, 0.35 * len(names) + 1.2), dpi=DPI)
-    ax = fig.add_subplot()
-    y = np.arange(len(names))[::-1]
-    point = np.array([p[0] for p in points], dtype=np.float64)
-    low = np.array([p[1] for p in points], dtype=np.float64)
-    high = np.array([p[2] for p in points], dtype=np.float64)
-    errors = np.nan_to_num(np.stack([point - low, high - point]))
-    ax.errorbar(point, y, xerr=errors, fmt="o", capsize=3, label="this reproduction")
-    if paper is not None:
-        ax.plot(paper, y, "D", color="tab:orange", label="paper (Table I)")
-        ax.axvline(1.0, color="0.6", lw=0.8)
-        ax.legend(fontsize=7)
-    ax.set_yticks(y, list(names))
-    ax.set_xlabel(xlabel)
-    return _save(fig, path)
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, format="png", bbox_inches="tight")
-    return path

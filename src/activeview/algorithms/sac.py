@@ -11,20 +11,18 @@ from __future__ import annotations
 import math
 
 import torch
-from torch import nn
+from torch import Tensor, nn
 
-from activeview.models.encoders import ObservationConfig
-from activeview.models.q_network import QNetworkConfig
-from activeview.models.rl_losses import (
-    cql_regularizer,
-    default_target_entropy,
-    discrete_sac_actor_loss,
-    discrete_sac_alpha_loss,
-    discrete_sac_critic_target,
+from activeview.algorithms.cql import cql_regularizer
+from activeview.algorithms.functional import (
+    check_gamma,
+    check_shape,
+    detached,
     entropy,
+    policy_probs,
     td_loss,
 )
-from activeview.training.markov import (
+from activeview.algorithms.markov import (
     DEFAULT_NETWORK,
     MarkovModule,
     check_non_negative,
@@ -33,6 +31,8 @@ from activeview.training.markov import (
     split_transitions,
     target_network,
 )
+from activeview.models.encoders import ObservationConfig
+from activeview.models.q_network import QNetworkConfig
 
 
 class SACModule(MarkovModule):
@@ -160,3 +160,76 @@ class SACModule(MarkovModule):
             torch.optim.Adam(critics, lr=hp.critic_learning_rate),
             torch.optim.Adam([self.log_alpha], lr=hp.alpha_learning_rate),
         ]
+
+
+def discrete_sac_critic_target(
+    reward: Tensor,
+    done: Tensor,
+    next_logits: Tensor,
+    next_q1_target: Tensor,
+    next_q2_target: Tensor,
+    alpha: float | Tensor,
+    gamma: float,
+) -> Tensor:
+    """Soft TD target y = r + gamma (1 - done) V(s') (B,) of discrete SAC.
+
+    Christodoulou 2019, Sec. 4: with discrete actions the soft value is an exact expectation,
+    V(s') = sum_a pi(a|s') [min(Q1, Q2)(s', a) - alpha log pi(a|s')], with the clipped
+    double-Q minimum over the two target critics.
+    """
+    check_gamma(gamma)
+    p, _ = policy_probs(next_logits)
+    shape = tuple(p.shape)
+    check_shape("next_q1_target", next_q1_target, shape)
+    check_shape("next_q2_target", next_q2_target, shape)
+    check_shape("reward", reward, shape[:1])
+    check_shape("done", done, shape[:1])
+    min_q = torch.min(next_q1_target, next_q2_target)  # (B, A)
+    # sum_a p (Q - alpha log p) split so that masked actions never form alpha * -inf
+    next_value = (p * min_q).sum(-1) + detached(alpha) * entropy(next_logits)  # (B,)
+    not_done = 1.0 - done.to(next_value.dtype)
+    return (reward + gamma * not_done * next_value).detach()
+
+
+def discrete_sac_actor_loss(
+    logits: Tensor, q1: Tensor, q2: Tensor, alpha: float | Tensor
+) -> Tensor:
+    """Policy loss E_s sum_a pi(a|s) [alpha log pi(a|s) - min(Q1, Q2)(s, a)] (scalar).
+
+    Christodoulou 2019, Sec. 4: the expectation over actions is exact, so no
+    reparameterisation is needed. Q and alpha are detached: only the policy is updated.
+    """
+    p, _ = policy_probs(logits)
+    check_shape("q1", q1, tuple(p.shape))
+    check_shape("q2", q2, tuple(p.shape))
+    min_q = torch.min(q1, q2).detach()  # (B, A)
+    return (-detached(alpha) * entropy(logits) - (p * min_q).sum(-1)).mean()
+
+
+def discrete_sac_alpha_loss(logits: Tensor, log_alpha: Tensor, target_entropy: float) -> Tensor:
+    """Temperature loss -log_alpha * (target_entropy - H(pi)) averaged over states (scalar).
+
+    Christodoulou 2019, Sec. 4 (SAC's automatic tuning, Haarnoja et al. 2018b, with the exact
+    discrete entropy), in the log-alpha form of its reference code. The entropy is detached,
+    so gradient descent raises alpha while the policy's entropy is below the target.
+    """
+    if log_alpha.numel() != 1:
+        raise ValueError(f"log_alpha must be a scalar tensor, got shape {tuple(log_alpha.shape)}")
+    gap = target_entropy - entropy(logits).detach()  # (B,)
+    return -(log_alpha.reshape(()) * gap).mean()
+
+
+def default_target_entropy(n_actions: int, scale: float = 0.98) -> float:
+    """Target entropy scale * log(A), a fraction of the uniform policy's entropy.
+
+    Christodoulou 2019 sets 0.98 * -log(1/|A|) (its reference implementation's default);
+    CleanRL's discrete SAC uses 0.89. This replaces continuous SAC's -dim(A) heuristic,
+    which is meaningless for a categorical policy.
+    """
+    if n_actions < 1:
+        raise ValueError(f"n_actions must be >= 1, got {n_actions}")
+    if not 0.0 <= scale <= 1.0:
+        raise ValueError(
+            f"scale must be in [0, 1] (above 1 the target is unreachable), got {scale}"
+        )
+    return scale * math.log(n_actions)

@@ -4,7 +4,7 @@ A preset names the dataset, the methods of Table I, the room categories, the see
 overrides of the experiment configs, the ablation of Table II, the parallel workers, the
 MLflow experiment and tracking root, and the evaluation protocol. It is validated whole before
 anything runs: an unknown key, method, category or preset, or a missing dataset or experiment
-config, is a one-line :class:`UserError` naming the thing and the fix.
+config, is a one-line :class:`ConfigError` naming the thing and the fix.
 
 Every run is identified by the tags ``activeview fit`` records (method, category, seed,
 observation), so a reproduction recognises the runs it has already finished. Relative paths in
@@ -19,19 +19,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from activeview.data.storage import DatasetError, read_manifest
-from activeview.evaluation.paper import (
-    ABLATION_VARIANTS,
+from activeview.models.encoders import ImageEncoderConfig, ObservationConfig, TargetEncoderConfig
+from activeview.policies import REFERENCE_POLICIES
+from activeview.study.paper import (
     LEARNED_METHODS,
     METHOD_NAMES,
-    REFERENCE_POLICIES,
 )
-from activeview.evaluation.tables import BootstrapConfig
-from activeview.models.encoders import ImageEncoderConfig, ObservationConfig, TargetEncoderConfig
-from activeview.utils.errors import UserError
-from activeview.world.config import SPLITS
+from activeview.study.results import BootstrapConfig
+from activeview.training.fit import EvaluationConfig
+from activeview.utils.config import from_mapping, load_yaml
+from activeview.utils.errors import ConfigError
+from activeview.world.catalog import CATEGORIES
 
 PRESET_DIR = Path("configs") / "reproduce"
 EXPERIMENT_DIR = Path("configs") / "experiment"
@@ -57,29 +56,6 @@ PROTOCOL_KEYS = (
     "tracking",
     "config",
 )
-KEYS = (
-    "dataset",
-    "experiment",
-    "tracking_root",
-    "workers",
-    "methods",
-    "categories",
-    "seeds",
-    "configs",
-    "overrides",
-    "ablation",
-    "evaluation",
-    "bootstrap",
-)
-
-
-@dataclass(frozen=True)
-class EvaluationSpec:
-    """How every run is evaluated: ``episodes`` of ``split``, seeded by ``seed`` + run seed."""
-
-    split: str = "test"
-    episodes: int = 1000
-    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -96,7 +72,7 @@ class Preset:
     overrides: Mapping[str, tuple[str, ...]]  # trained method -> extra `activeview fit` args
     ablation_method: str | None = None
     ablation: tuple[str, ...] = ()  # Table II variants, names of VARIANT_OFF
-    evaluation: EvaluationSpec = field(default_factory=EvaluationSpec)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     bootstrap: BootstrapConfig = field(default_factory=BootstrapConfig)
 
 
@@ -128,92 +104,140 @@ def resolve_preset(preset: str) -> Path:
     if preset.endswith((".yaml", ".yml")) or "/" in preset:
         path = Path(preset)
         if not path.is_file():
-            raise UserError(f"preset file {path} does not exist: check the path")
+            raise ConfigError(f"preset file {path} does not exist: check the path")
         return path
     path = _shipped(PRESET_DIR / f"{preset}.yaml")
     if path.is_file():
         return path
     names = sorted(p.stem for p in (_CHECKOUT / PRESET_DIR).glob("*.yaml"))
-    raise UserError(
+    raise ConfigError(
         f"unknown preset {preset!r}: use one of {', '.join(names)} (configs/reproduce/) "
         "or the path of a preset .yaml"
     )
 
 
+@dataclass(frozen=True)
+class AblationSpec:
+    """Table II's ablation: ``method`` trained on each observation variant."""
+
+    method: str = "dt-online-expert"
+    variants: tuple[str, ...] = tuple(VARIANT_OFF)
+
+    def __post_init__(self) -> None:
+        if self.method not in LEARNED_METHODS:
+            raise ValueError(
+                f"unknown ablation method {self.method!r}: use {', '.join(LEARNED_METHODS)}"
+            )
+        _check_names(self.variants, "variants", tuple(VARIANT_OFF))
+
+
+@dataclass(frozen=True)
+class PresetFile:
+    """A preset YAML as written, checked key by key by :func:`from_mapping`.
+
+    Args:
+        dataset: the interactive dataset every run uses.
+        methods: Table I's methods (tags of :data:`METHOD_NAMES`).
+        experiment: the MLflow experiment; null = ``reproduce-<preset name>``.
+        tracking_root: the local MLflow store (and checkpoints) folder.
+        workers: fits run in parallel.
+        categories: room categories; null = every category of the dataset.
+        seeds: training seeds, one run each.
+        configs: trained method -> experiment YAML (default ``configs/experiment/<method>.yaml``).
+        overrides: trained method (or ``all``) -> ``{fit key: value}``.
+        ablation: Table II's ablation, null = none.
+        evaluation: how every run is evaluated.
+        bootstrap: the tables' bootstrap intervals.
+    """
+
+    dataset: str
+    methods: tuple[str, ...]
+    experiment: str | None = None
+    tracking_root: str = "mlruns"
+    workers: int = 1
+    categories: tuple[str, ...] | None = None
+    seeds: tuple[int, ...] = (0,)
+    configs: dict[str, str] = field(default_factory=dict)
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    ablation: AblationSpec | None = None
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    bootstrap: BootstrapConfig = field(default_factory=BootstrapConfig)
+
+    def __post_init__(self) -> None:
+        _check_names(self.methods, "methods", tuple(METHOD_NAMES))
+        if self.categories is not None:
+            _check_names(self.categories, "categories", CATEGORIES)
+        if not self.seeds or min(self.seeds) < 0 or len(set(self.seeds)) < len(self.seeds):
+            raise ValueError(f"seeds must be distinct integers >= 0, got {list(self.seeds)}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be a positive integer, got {self.workers}")
+
+
+def _check_names(names: Sequence[str], key: str, known: Sequence[str]) -> None:
+    """A non-empty list of distinct names among ``known`` (``key`` is the plural list name)."""
+    singular = "category" if key == "categories" else key.removesuffix("s")
+    if not names:
+        raise ValueError(f"{key} must be a non-empty list")
+    for name in names:
+        if name not in known:
+            raise ValueError(f"unknown {singular} {name!r} in {key}: use {', '.join(known)}")
+    if len(set(names)) < len(names):
+        raise ValueError(f"{key} lists a name twice")
+
+
 def load_preset(preset: str, changes: Mapping[str, Any] | None = None) -> Preset:
     """Read and validate a preset; ``changes`` replace top-level keys (command-line options)."""
     path = resolve_preset(preset)
+    raw = load_yaml(path)
+    given = {key: value for key, value in (changes or {}).items() if value is not None}
+    # Command-line paths arrive as Path objects; the file holds strings.
+    raw |= {key: str(v) if isinstance(v, Path) else v for key, v in given.items()}
     try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as error:
-        raise UserError(f"preset {path} is not valid YAML ({error}): fix its syntax") from None
-    if not isinstance(raw, dict):
-        raise UserError(f"preset {path} must be a mapping of {', '.join(KEYS)}")
-    raw = {**raw, **{k: v for k, v in (changes or {}).items() if v is not None}}
-    return _validate(path, raw)
+        spec = from_mapping(PresetFile, raw, "")
+    except ConfigError as error:
+        raise ConfigError(f"preset {path}: {error}") from None
+    return _resolve(path, spec)
 
 
-def _validate(path: Path, raw: Mapping[str, Any]) -> Preset:
+def _resolve(path: Path, spec: PresetFile) -> Preset:
+    """The preset's runs' settings, checked against the dataset and the experiment configs."""
     where = f"preset {path}"
-    unknown = [key for key in raw if key not in KEYS]
-    if unknown:
-        raise UserError(f"{where}: unknown key {unknown[0]!r}: use {', '.join(KEYS)}")
-    for key in ("dataset", "methods"):
-        if key not in raw:
-            raise UserError(f"{where}: set {key!r}")
-    methods = _names(raw["methods"], "methods", tuple(METHOD_NAMES), where)
-    dataset = Path(str(raw["dataset"]))
-    categories = _categories(raw.get("categories"), dataset, where)
-    seeds = _seeds(raw.get("seeds", [0]), where)
-    ablation_method, ablation = _ablation(raw.get("ablation"), where)
-    trained = [m for m in (*methods, ablation_method) if m in LEARNED_METHODS]
-    configs = _configs(raw.get("configs") or {}, trained, where)
-    overrides = _overrides(raw.get("overrides") or {}, trained, where)
-    workers = raw.get("workers", 1)
-    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-        raise UserError(f"{where}: workers must be a positive integer, got {workers!r}")
+    dataset = Path(spec.dataset)
+    ablation_method = None if spec.ablation is None else spec.ablation.method
+    trained = [m for m in (*spec.methods, ablation_method) if m in LEARNED_METHODS]
     return Preset(
         name=path.stem,
         dataset=dataset,
-        experiment=str(raw.get("experiment", f"reproduce-{path.stem}")),
-        tracking_root=Path(str(raw.get("tracking_root", "mlruns"))),
-        workers=workers,
-        methods=methods,
-        categories=categories,
-        seeds=seeds,
-        configs=configs,
-        overrides=overrides,
+        experiment=spec.experiment or f"reproduce-{path.stem}",
+        tracking_root=Path(spec.tracking_root),
+        workers=spec.workers,
+        methods=spec.methods,
+        categories=_categories(spec.categories, dataset, where),
+        seeds=spec.seeds,
+        configs=_configs(spec.configs, trained, where),
+        overrides=_overrides(spec.overrides, trained, where),
         ablation_method=ablation_method,
-        ablation=ablation,
-        evaluation=_dataclass(EvaluationSpec, raw.get("evaluation") or {}, "evaluation", where),
-        bootstrap=_dataclass(BootstrapConfig, raw.get("bootstrap") or {}, "bootstrap", where),
+        ablation=() if spec.ablation is None else spec.ablation.variants,
+        evaluation=spec.evaluation,
+        bootstrap=spec.bootstrap,
     )
 
 
-def _names(value: Any, key: str, known: Sequence[str], where: str) -> tuple[str, ...]:
-    """A non-empty list of distinct names among ``known`` (``key`` is the plural list name)."""
-    singular = "category" if key == "categories" else key.removesuffix("s")
-    if not isinstance(value, list) or not value:
-        raise UserError(f"{where}: {key} must be a non-empty list")
-    for name in value:
-        if name not in known:
-            raise UserError(
-                f"{where}: unknown {singular} {name!r} in {key}: use {', '.join(known)}"
-            )
-    if len(set(value)) < len(value):
-        raise UserError(f"{where}: {key} lists a name twice")
-    return tuple(value)
-
-
-def _categories(value: Any, dataset: Path, where: str) -> tuple[str, ...]:
+def _categories(value: tuple[str, ...] | None, dataset: Path, where: str) -> tuple[str, ...]:
     try:
         manifest = read_manifest(dataset)
     except DatasetError as error:
-        raise UserError(f"{where}: {error}{_build_hint(dataset)}") from None
+        raise ConfigError(f"{where}: {error}{_build_hint(dataset)}") from None
     available = tuple(manifest["world"]["categories"])
     if value is None:
         return available
-    return _names(value, "categories", available, f"{where} (dataset {dataset})")
+    absent = [name for name in value if name not in available]
+    if absent:
+        raise ConfigError(
+            f"{where}: category {absent[0]!r} is not in dataset {dataset}: use "
+            f"{', '.join(available)}"
+        )
+    return value
 
 
 def _build_hint(dataset: Path) -> str:
@@ -223,34 +247,25 @@ def _build_hint(dataset: Path) -> str:
     return f" (for this preset: activeview dataset build --world {world} --out {dataset})"
 
 
-def _seeds(value: Any, where: str) -> tuple[int, ...]:
-    ok = isinstance(value, list) and value and all(isinstance(s, int) and s >= 0 for s in value)
-    if not ok or len(set(value)) < len(value):
-        raise UserError(f"{where}: seeds must be a list of distinct integers >= 0, got {value!r}")
-    return tuple(value)
-
-
-def _configs(value: Any, trained: Sequence[str], where: str) -> dict[str, Path]:
-    if not isinstance(value, dict):
-        raise UserError(f"{where}: configs must map a method to its experiment YAML")
+def _configs(value: Mapping[str, str], trained: Sequence[str], where: str) -> dict[str, Path]:
     for method in value:
         if method not in LEARNED_METHODS:
-            raise UserError(
+            raise ConfigError(
                 f"{where}: configs names {method!r}, which is not a trained method: "
                 f"use {', '.join(LEARNED_METHODS)}"
             )
     configs = {}
     for method in trained:
         default = EXPERIMENT_DIR / f"{method.replace('-', '_')}.yaml"
-        config = _shipped(Path(str(value.get(method, default))))
+        config = _shipped(Path(value.get(method, default)))
         if not config.is_file():
-            raise UserError(
+            raise ConfigError(
                 f"{where}: the experiment config {config} of {method} does not exist: "
                 f"set configs.{method} to an experiment YAML (run from the repository root)"
             )
         declared = _config_method(config)
         if declared != method:
-            raise UserError(
+            raise ConfigError(
                 f"{where}: {config} trains method {declared!r}, not {method!r}: "
                 f"set configs.{method} to a config of {method}"
             )
@@ -266,24 +281,22 @@ def _shipped(path: Path) -> Path:
 
 
 def _config_method(config: Path) -> str | None:
-    model = (yaml.safe_load(config.read_text()) or {}).get("model") or {}
+    model = load_yaml(config).get("model") or {}
     return (model.get("init_args") or {}).get("method")
 
 
-def _overrides(value: Any, trained: Sequence[str], where: str) -> dict[str, tuple[str, ...]]:
-    if not isinstance(value, dict):
-        raise UserError(f"{where}: overrides must map a method (or 'all') to {{key: value}}")
+def _overrides(
+    value: Mapping[str, Mapping[str, Any]], trained: Sequence[str], where: str
+) -> dict[str, tuple[str, ...]]:
     for method, changes in value.items():
         if method != ALL_METHODS and method not in LEARNED_METHODS:
-            raise UserError(
+            raise ConfigError(
                 f"{where}: overrides names {method!r}: use {ALL_METHODS!r} or a trained "
                 f"method ({', '.join(LEARNED_METHODS)})"
             )
-        if not isinstance(changes, dict):
-            raise UserError(f"{where}: overrides.{method} must map fit keys to values")
         for key in changes:
             if key.startswith(PROTOCOL_KEYS):
-                raise UserError(
+                raise ConfigError(
                     f"{where}: overrides.{method} sets {key}, which the preset sets for every "
                     "run (dataset, categories, seeds, evaluation, experiment, tracking_root)"
                 )
@@ -307,34 +320,6 @@ def _arg_value(value: Any) -> str:
     if isinstance(value, list | dict):
         return json.dumps(value)
     return str(value)
-
-
-def _ablation(value: Any, where: str) -> tuple[str | None, tuple[str, ...]]:
-    if value is None:
-        return None, ()
-    if not isinstance(value, dict) or set(value) - {"method", "variants"}:
-        raise UserError(f"{where}: ablation must be {{method: <trained method>, variants: [...]}}")
-    method = value.get("method", "dt-online-expert")
-    if method not in LEARNED_METHODS:
-        raise UserError(
-            f"{where}: unknown ablation method {method!r}: use {', '.join(LEARNED_METHODS)}"
-        )
-    variants = _names(
-        value.get("variants", list(ABLATION_VARIANTS)), "variants", tuple(VARIANT_OFF), where
-    )
-    return method, variants
-
-
-def _dataclass(cls: type, value: Any, key: str, where: str) -> Any:
-    names = tuple(cls.__dataclass_fields__)
-    if not isinstance(value, dict) or set(value) - set(names):
-        raise UserError(f"{where}: {key} takes the keys {', '.join(names)}, got {value!r}")
-    spec = cls(**value)
-    if isinstance(spec, EvaluationSpec) and (spec.split not in SPLITS or spec.episodes < 1):
-        raise UserError(
-            f"{where}: evaluation needs a split of {', '.join(SPLITS)} and episodes >= 1"
-        )
-    return spec
 
 
 # --- Planning -----------------------------------------------------------------------------------
@@ -375,6 +360,7 @@ def _planned(
         *("--evaluation.split", evaluation.split),
         *("--evaluation.episodes", str(evaluation.episodes)),
         *("--evaluation.seed", str(evaluation.seed + seed)),
+        *("--evaluation.offline_stage", str(evaluation.offline_stage).lower()),
     )
     observation = observation_tag(config, (*overrides, *turned_off))
     return PlannedRun(method, category, seed, observation, config, args)
@@ -405,7 +391,7 @@ def observation_tag(config: Path, args: Sequence[str]) -> str:
     Reads the config's ``model.init_args.observation`` and the ``--...observation.<part>``
     arguments that change which parts are on.
     """
-    model = (yaml.safe_load(config.read_text()) or {}).get("model") or {}
+    model = load_yaml(config).get("model") or {}
     parts = dict((model.get("init_args") or {}).get("observation") or {})
     prefix = f"--{OBSERVATION_KEY}."
     for key, value in zip(args[::2], args[1::2], strict=False):

@@ -14,9 +14,9 @@ from collections.abc import Mapping
 import torch
 from torch import Tensor
 
+from activeview.algorithms.functional import soft_update
 from activeview.models.encoders import ObservationConfig
 from activeview.models.q_network import QNetwork, QNetworkConfig
-from activeview.models.rl_losses import soft_update
 from activeview.policies.markov import MarkovPolicy
 from activeview.training.policy_module import PolicyModule, TrainingDivergedError
 from activeview.training.windows import NEXT
@@ -107,3 +107,6 @@ def check_non_negative(**values: float | None) -> None:
     for name, value in values.items():
         if value is not None and not value >= 0:
             raise ValueError(f"model.{name} must be >= 0, got {value}")
+
+
+

@@ -8,12 +8,11 @@ import io
 import numpy as np
 import pytest
 
-from activeview.evaluation.paper import TABLE_I, paper_ratio_to_expert
+from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.statistics import iqm
-from activeview.evaluation.tables import (
-    BootstrapConfig,
-    Reproduction,
-    RunResult,
+from activeview.study.paper import TABLE_I, paper_ratio_to_expert
+from activeview.study.results import BootstrapConfig, Reproduction, RunResult
+from activeview.study.tables import (
     figure_three,
     iqm_table,
     paper_comparison,
@@ -42,7 +41,10 @@ def report(category: str, rewards, recall: float = 0.5, precision: float = 0.8, 
     }
     if per_episode:
         metrics["episode_rewards"] = rewards.tolist()
-    return {"policy": "p", "split": "test", "horizon": 10, "categories": {category: metrics}}
+    return EvaluationReport.from_json(
+        {"policy": "p", "split": "test", "horizon": 10, "categories": {category: metrics}}
+        | {"overall": metrics}
+    )
 
 
 def result(method, category, seed, rewards, observation=FULL, **kwargs) -> RunResult:
@@ -151,7 +153,7 @@ def test_figure_three_pools_histograms_over_categories_and_seeds():
     assert table.rows[0] == ("[0, 1)", "37.5%", "0.0%")
     assert table.rows[2] == ("[2, 3)", "25.0%", "0.0%")
     assert table.rows[-1] == ("[9, 10]", "25.0%", "0.0%")
-    assert pooled["Random"]["overall"]["histogram"]["counts"].sum() == 8
+    assert sum(pooled["Random"].counts) == 8
     assert any("Expert bathroom seed 0" in note for note in table.notes)
 
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from activeview.policies import REFERENCE_POLICIES
+
 # Table I's rows in the paper's order (the ``method`` tag of a run), then the Oracle, which the
 # paper has not: the exact optimum of the world, the upper bound for every policy.
 METHOD_NAMES: dict[str, str] = {
@@ -28,7 +30,6 @@ METHOD_NAMES: dict[str, str] = {
     "dt-online-expert": "DT-Online-Expert",
     "oracle": "Oracle",
 }
-REFERENCE_POLICIES = ("random", "expert", "oracle")  # evaluated directly, nothing to train
 LEARNED_METHODS = tuple(name for name in METHOD_NAMES if name not in REFERENCE_POLICIES)
 # Figure 3's policies: the distribution of episode rewards.
 FIGURE_3_METHODS = ("random", "expert", "dt-online-random", "dt-online-expert")

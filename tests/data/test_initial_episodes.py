@@ -1,6 +1,6 @@
 import numpy as np
 
-from activeview.data.episodes import initial_episodes
+from activeview.data.initial_episodes import initial_episodes
 from activeview.world.config import EpisodeRules
 
 

@@ -9,13 +9,13 @@ import torch
 import torch.nn.functional as F
 
 import activeview.cli.fit as fit_module
+from activeview.algorithms.dt import DecisionTransformerModule, warmup_fraction
 from activeview.cli.fit import fit
 from activeview.cli.main import main
 from activeview.models.decision_transformer import DecisionTransformer, DTConfig
 from activeview.models.encoders import TARGET_FEATURES, ObservationConfig, TargetEncoderConfig
+from activeview.tracking import find_runs
 from activeview.training.checkpoints import load_checkpoint
-from activeview.training.dt_module import DecisionTransformerModule, warmup_fraction
-from activeview.training.tracking import find_runs
 
 
 def target_only_module(**kwargs) -> DecisionTransformerModule:
