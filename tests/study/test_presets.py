@@ -135,7 +135,7 @@ def test_observation_tags_follow_the_config_and_the_nulled_encoders():
             {"evaluation": {"episodes": 0}},
             "evaluation.episodes must be >= 1, got 0",
         ),
-        ({"evaluation": {"runs": 3}}, "unknown key evaluation.runs: valid keys are episodes, offline_stage"),
+        ({"evaluation": {"runs": 3}}, "unknown key evaluation.runs: valid keys are episodes"),
     ],
     ids=[
         "key",
