@@ -23,10 +23,14 @@ def parse_shard(text: str) -> tuple[int, int]:
 
 
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
-    dataset = subparsers.add_parser("dataset", help="build, verify or describe a dataset")
+    dataset = subparsers.add_parser(
+        "dataset", allow_abbrev=False, help="build, verify or describe a dataset"
+    )
     commands = dataset.add_subparsers(dest="dataset_command", required=True)
 
-    build = commands.add_parser("build", help="render and reward every pose of a world")
+    build = commands.add_parser(
+        "build", allow_abbrev=False, help="render and reward every pose of a world"
+    )
     build.add_argument("--world", required=True, help="world YAML, e.g. configs/world/default.yaml")
     build.add_argument("--out", required=True, type=Path, help="dataset directory")
     build.add_argument(
@@ -44,11 +48,16 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--no-progress", action="store_true", help="no progress bar")
     build.set_defaults(func=build_command)
 
-    verify = commands.add_parser("verify", help="check a dataset's integrity")
+    verify = commands.add_parser("verify", allow_abbrev=False, help="check a dataset's integrity")
     verify.add_argument("path", type=Path)
+    verify.add_argument(
+        "--deep",
+        action="store_true",
+        help="also re-derive poses, moves, objects, rewards and episodes and compare",
+    )
     verify.set_defaults(func=verify_command)
 
-    info = commands.add_parser("info", help="counts per category and split")
+    info = commands.add_parser("info", allow_abbrev=False, help="counts per category and split")
     info.add_argument("path", type=Path)
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=info_command)
@@ -66,7 +75,7 @@ def build_command(args: argparse.Namespace) -> int:
 
 
 def verify_command(args: argparse.Namespace) -> int:
-    problems = verify_dataset(args.path)
+    problems = verify_dataset(args.path, deep=args.deep)
     for problem in problems:
         print(problem)
     print(f"{args.path}: {'OK' if not problems else f'{len(problems)} problems'}")

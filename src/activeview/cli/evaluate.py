@@ -20,7 +20,9 @@ from activeview.world.config import SPLITS
 
 
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
-    ev = subparsers.add_parser("evaluate", help="evaluate a policy on a split's episodes")
+    ev = subparsers.add_parser(
+        "evaluate", allow_abbrev=False, help="evaluate a policy on a split's episodes"
+    )
     ev.add_argument("--dataset", required=True, type=Path)
     ev.add_argument(
         "--policy",
@@ -41,9 +43,13 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--json", type=Path, default=None, help="write the report here")
     ev.set_defaults(func=evaluate_command)
 
-    plot = subparsers.add_parser("plot", help="draw an episode strip or a reward map (PNG)")
+    plot = subparsers.add_parser(
+        "plot", allow_abbrev=False, help="draw an episode strip or a reward map (PNG)"
+    )
     kinds = plot.add_subparsers(dest="plot_command", required=True)
-    episode = kinds.add_parser("episode", help="RGB/depth views along one episode")
+    episode = kinds.add_parser(
+        "episode", allow_abbrev=False, help="RGB/depth views along one episode"
+    )
     episode.add_argument("--dataset", required=True, type=Path)
     episode.add_argument("--policy", default="expert")
     episode.add_argument("--split", default="test", choices=SPLITS)
@@ -51,7 +57,9 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     episode.add_argument("--seed", type=int, default=0)
     episode.add_argument("--out", required=True, type=Path)
     episode.set_defaults(func=plot_episode_command)
-    reward_map = kinds.add_parser("reward-map", help="reward of one object over a floor plan")
+    reward_map = kinds.add_parser(
+        "reward-map", allow_abbrev=False, help="reward of one object over a floor plan"
+    )
     reward_map.add_argument("--dataset", required=True, type=Path)
     reward_map.add_argument("--plan", required=True, help="e.g. bathroom/test-000")
     reward_map.add_argument("--slot", type=int, default=0, help="target object slot")
@@ -91,10 +99,15 @@ def evaluate_checkpoint(args: argparse.Namespace) -> dict:
 
 
 def write_json(path: Path, content: dict) -> None:
+    """Write ``content`` atomically; a failed write leaves neither ``path`` nor a partial file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(path.name + ".partial")
-    partial.write_text(json.dumps(content, indent=2) + "\n")
-    partial.replace(path)
+    try:
+        partial.write_text(json.dumps(content, indent=2) + "\n")
+        partial.replace(path)
+    except OSError:
+        partial.unlink(missing_ok=True)
+        raise
     print(f"wrote {path}")
 
 
@@ -132,5 +145,11 @@ def plot_reward_map_command(args: argparse.Namespace) -> int:
         raise ValueError(
             f"--plan {args.plan!r} is not in {args.dataset}: it has {', '.join(bank.plan_names)}"
         )
-    print(f"wrote {plot_reward_map(bank, bank.plan_names.index(args.plan), args.slot, args.out)}")
+    plan = bank.plan_names.index(args.plan)
+    targets = int((bank.object_class[plan] >= 0).sum())
+    if not 0 <= args.slot < targets:
+        raise ValueError(
+            f"--slot {args.slot} is out of range: {args.plan} has target slots 0..{targets - 1}"
+        )
+    print(f"wrote {plot_reward_map(bank, plan, args.slot, args.out)}")
     return 0

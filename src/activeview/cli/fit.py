@@ -204,7 +204,7 @@ def build_cli(args: list[str]) -> ActiveViewCLI:
             run=False,
             args=nest_null_overrides(args),
             save_config_callback=None,
-            parser_kwargs={"exit_on_error": False},
+            parser_kwargs={"exit_on_error": False, "allow_abbrev": False},
         )
     except ArgumentError as error:
         raise ValueError(f"invalid experiment config: {config_error(str(error))}") from None

@@ -10,7 +10,7 @@ from activeview.cli import dataset, evaluate, quickstart, reproduce
 from activeview.data.storage import DatasetError
 from activeview.detection import cli as detector
 from activeview.detection.checkpoint import DetectorWeightsError
-from activeview.utils.errors import UserError
+from activeview.utils.errors import UserError, describe_os_error
 
 # User-facing failures: reported in one line, without a traceback.
 USER_ERRORS = (
@@ -31,13 +31,16 @@ def fit_command(args: list[str]) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="activeview", description="Active object detection with Decision Transformers."
+        allow_abbrev=False,
+        prog="activeview",
+        description="Active object detection with Decision Transformers.",
     )
     commands = parser.add_subparsers(dest="command", required=True)
     for module in (dataset, detector, evaluate, quickstart, reproduce):
         module.add_arguments(commands)
     commands.add_parser(
         "fit",
+        allow_abbrev=False,
         help="train a policy from an experiment YAML: activeview fit --config <yaml> "
         "[--key value ...] (`activeview fit --help` lists every key)",
     )
@@ -56,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
         return run()
     except USER_ERRORS as error:
         print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # no space, read-only, a file in the way: the path and the fix
+        print(f"error: {describe_os_error(error)}", file=sys.stderr)
         return 2
 
 

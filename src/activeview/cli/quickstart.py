@@ -25,6 +25,7 @@ REFERENCE_POLICIES = ("random", "expert", "oracle")
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     qs = subparsers.add_parser(
         "quickstart",
+        allow_abbrev=False,
         help="build the quickstart world if missing, "
         "evaluate the reference policies, write the report",
     )

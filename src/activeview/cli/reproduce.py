@@ -10,6 +10,7 @@ from pathlib import Path
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "reproduce",
+        allow_abbrev=False,
         help="run a preset's methods x categories x seeds and ablation as MLflow runs (skipping "
         "finished ones), then write Table I, Table II and Figure 3 (Markdown, CSV, PNG)",
     )

@@ -2,7 +2,8 @@
 
 Floor plans are independent, so they are built in parallel worker processes (each with its own
 EGL context and single-threaded detector), can be split across machines with ``shard=(i, n)``,
-and a rerun skips the plans whose files already exist.
+and a rerun keeps the finished plans whose sha256 matches the manifest. The first error of any
+worker (or a worker's death) stops them all and leaves no half-written file.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing as mp
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -19,11 +22,14 @@ from tqdm import tqdm
 
 from activeview.data.episodes import initial_episodes
 from activeview.data.storage import (
+    MANIFEST,
+    PARTIAL_SUFFIX,
     SCHEMA_VERSION,
     DatasetError,
     PlanRecord,
     file_sha256,
     plan_path,
+    read_manifest,
     read_plan_attrs,
     write_manifest,
     write_plan,
@@ -35,8 +41,9 @@ from activeview.world.annotate import Annotations, annotate
 from activeview.world.catalog import OBJECT_CLASSES
 from activeview.world.config import WorldConfig
 from activeview.world.floorplan import generate_floorplan, plan_ids
-from activeview.world.grid import build_pose_graph
+from activeview.world.grid import PoseGraph, build_pose_graph
 from activeview.world.renderer import Renderer
+from activeview.world.scene import FloorPlan
 
 RENDER_CHUNK = 256  # views rendered, annotated and detected together
 
@@ -51,6 +58,27 @@ class _Chunk(NamedTuple):
     truth: Annotations
     detections: Detections
     rewards: RewardTable
+
+
+def layout_arrays(plan: FloorPlan, graph: PoseGraph) -> dict[str, np.ndarray]:
+    """The PlanRecord arrays that follow from the world config alone: poses, moves, objects."""
+    objects = plan.objects
+    return {
+        "pose_cell": graph.pose_cell,
+        "pose_heading": graph.pose_heading,
+        "pose_xy": graph.pose_xy,
+        "next_pose": graph.next_pose,
+        "free": graph.free,
+        "object_kind": np.array([obj.kind for obj in objects]),
+        "object_label": np.array([obj.label for obj in objects], dtype=np.int16),
+        "object_lo": np.array([obj.lo for obj in objects], dtype=np.float32),
+        "object_hi": np.array([obj.hi for obj in objects], dtype=np.float32),
+        "object_blocks": np.array([obj.blocks for obj in objects], dtype=bool),
+    }
+
+
+def target_centres(plan: FloorPlan) -> np.ndarray:
+    return np.array([obj.center for obj in plan.targets], dtype=np.float32).reshape(-1, 3)
 
 
 def build_floorplan(
@@ -80,22 +108,11 @@ def build_floorplan(
 
     gt_box = stack(lambda c: c.truth.gt_box)
     reward = stack(lambda c: c.rewards.reward)
-    objects = plan.objects
-    centres = np.array([obj.center for obj in plan.targets], dtype=np.float32).reshape(-1, 3)
     episode_pose, episode_slot = initial_episodes(
-        reward, gt_box, xy, centres, config.episodes, config.camera.resolution
+        reward, gt_box, xy, target_centres(plan), config.episodes, config.camera.resolution
     )
     return PlanRecord(
-        pose_cell=graph.pose_cell,
-        pose_heading=graph.pose_heading,
-        pose_xy=xy,
-        next_pose=graph.next_pose,
-        free=graph.free,
-        object_kind=np.array([obj.kind for obj in objects]),
-        object_label=np.array([obj.label for obj in objects], dtype=np.int16),
-        object_lo=np.array([obj.lo for obj in objects], dtype=np.float32),
-        object_hi=np.array([obj.hi for obj in objects], dtype=np.float32),
-        object_blocks=np.array([obj.blocks for obj in objects], dtype=bool),
+        **layout_arrays(plan, graph),
         rgb=stack(lambda c: c.rgb),
         depth=stack(lambda c: c.depth),
         gt_box=gt_box,
@@ -138,29 +155,37 @@ class _Job:
     index: int
 
 
-_worker: dict = {}
+_worker: dict = {}  # per worker process: the renderer and detector its first job made
 
 
-def _init_worker(config: WorldConfig) -> None:
-    import torch
+def _worker_tools(config: WorldConfig) -> tuple[Renderer, Detector]:
+    # Made by the first job rather than a pool initializer: a failing initializer is restarted
+    # forever, while a job's exception reaches the parent and stops the build.
+    if not _worker:
+        import torch
 
-    torch.set_num_threads(1)
-    _worker["renderer"] = Renderer(config.camera)
-    _worker["detector"] = detector_from_config(config.detector)
+        torch.set_num_threads(1)
+        _worker["renderer"] = Renderer(config.camera)
+        _worker["detector"] = detector_from_config(config.detector)
+    return _worker["renderer"], _worker["detector"]
 
 
 def _run_job(job: _Job) -> tuple[str, int]:
-    detector = _worker["detector"]
-    record = build_floorplan(
-        job.config, _worker["renderer"], detector, job.category, job.split, job.index
-    )
+    renderer, detector = _worker_tools(job.config)
+    record = build_floorplan(job.config, renderer, detector, job.category, job.split, job.index)
     name = plan_name(job.category, job.split, job.index)
     attrs = plan_attrs(job.config, detector.checksum, job.category, job.split, job.index)
     write_plan(plan_path(Path(job.out), name), record, attrs)
     return name, len(record.pose_heading)
 
 
-def _check_existing(path: Path, expected: dict) -> None:
+def _check_existing(path: Path, expected: dict, sha256: str | None) -> None:
+    """A finished plan is kept only if it is what this build would write, byte for byte."""
+    if sha256 is not None and file_sha256(path) != sha256:
+        raise DatasetError(
+            f"{path} does not match the sha256 its manifest recorded (corrupt or modified): "
+            "delete it and rerun `activeview dataset build` to rebuild that floor plan"
+        )
     attrs = read_plan_attrs(path)
     for key, label in (
         ("schema_version", "dataset schema version"),
@@ -175,6 +200,13 @@ def _check_existing(path: Path, expected: dict) -> None:
             )
 
 
+def _recorded_checksums(out: Path) -> dict[str, str]:
+    """The sha256 of each plan an earlier build recorded (none before its first manifest)."""
+    if not (out / MANIFEST).is_file():
+        return {}
+    return {name: entry["sha256"] for name, entry in read_manifest(out)["plans"].items()}
+
+
 def build_dataset(
     config: WorldConfig,
     out: Path,
@@ -182,37 +214,78 @@ def build_dataset(
     shard: tuple[int, int] = (0, 1),
     progress: bool = True,
 ) -> dict:
-    """Build (or resume) the plans of this shard, then write the manifest of what exists."""
+    """Build (or resume) the plans of this shard, then write the manifest of what exists.
+
+    Finished plans are checked against the manifest's sha256 and kept; a renderer that cannot
+    start fails here, before anything is written.
+    """
     out = Path(out)
     index, count = shard
     if not 0 <= index < count:
         raise ValueError(f"shard {index}/{count} is invalid: use --shard I/N with 0 <= I < N")
-    out.mkdir(parents=True, exist_ok=True)
     detector_checksum = detector_from_config(config.detector).checksum
-    plans = plan_ids(config)
-    mine = plans[index::count]
+    recorded = _recorded_checksums(out)
     todo = []
-    for category, split, i in mine:
-        path = plan_path(out, plan_name(category, split, i))
+    for category, split, i in plan_ids(config)[index::count]:
+        name = plan_name(category, split, i)
+        path = plan_path(out, name)
         if path.exists():
-            _check_existing(path, plan_attrs(config, detector_checksum, category, split, i))
+            expected = plan_attrs(config, detector_checksum, category, split, i)
+            _check_existing(path, expected, recorded.get(name))
         else:
             todo.append(_Job(config, str(out), category, split, i))
     if todo:
-        _run_jobs(config, todo, workers, progress)
+        Renderer(config.camera).close()  # fails in one line where EGL or the size is wrong
+    out.mkdir(parents=True, exist_ok=True)
+    if todo:
+        _run_jobs(todo, workers, progress)
     return finalize_manifest(config, out, detector_checksum)
 
 
-def _run_jobs(config: WorldConfig, jobs: list[_Job], workers: int, progress: bool) -> None:
+def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> None:
+    """Build ``jobs`` in worker processes; the first failure stops every worker and is raised."""
     bar = tqdm(total=len(jobs), desc="floor plans", unit="plan", disable=not progress)
     views, start = 0, time.perf_counter()
-    context = mp.get_context("spawn")
-    with context.Pool(max(1, min(workers, len(jobs))), _init_worker, (config,)) as pool:
-        for name, n_views in pool.imap_unordered(_run_job, jobs):
+    n_workers = max(1, min(workers, len(jobs)))
+    pool = ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn"))
+    try:
+        for name, n_views in _completed(pool, jobs):
             views += n_views
             bar.set_postfix(last=name, views_per_s=f"{views / (time.perf_counter() - start):.0f}")
             bar.update()
-    bar.close()
+    except BaseException:
+        _terminate(pool)
+        for job in jobs:  # a killed worker leaves its plan half-written
+            path = plan_path(Path(job.out), plan_name(job.category, job.split, job.index))
+            path.with_name(path.name + PARTIAL_SUFFIX).unlink(missing_ok=True)
+        raise
+    finally:
+        bar.close()
+    pool.shutdown()
+
+
+def _completed(pool: ProcessPoolExecutor, jobs: list[_Job]):
+    """``(name, n_views)`` of each plan as it finishes; a worker's error is raised here."""
+    futures = [pool.submit(_run_job, job) for job in jobs]
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+    except BrokenProcessPool:
+        raise DatasetError(
+            "a dataset build worker died (killed, out of memory, or a crash in the renderer): "
+            "finished floor plans are kept; rerun `activeview dataset build` to resume, with "
+            "fewer --workers or a lower camera.resolution if it happens again"
+        ) from None
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Drop the queued plans and stop the running ones now, rather than after they finish."""
+    processes = list((pool._processes or {}).values())  # no public way to stop them (3.11)
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join()
 
 
 def finalize_manifest(config: WorldConfig, out: Path, detector_checksum: str) -> dict:

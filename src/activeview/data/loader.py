@@ -13,10 +13,12 @@ from activeview.data.storage import (
     IMAGE_FIELDS,
     DatasetError,
     PlanRecord,
+    first_line,
     plan_path,
     read_manifest,
     read_plan,
 )
+from activeview.data.validate import plan_problems
 from activeview.world.catalog import CATEGORIES, OBJECT_CLASSES
 from activeview.world.config import SPLITS
 
@@ -68,12 +70,27 @@ def load_bank(
     root = Path(root)
     manifest = read_manifest(root)
     names = _select(manifest, categories, splits, root)
-    records = [read_plan(plan_path(root, name), images=False) for name in names]
+    records = [_read_checked(root, name, manifest["world"]) for name in names]
     bank = _concatenate(names, records, manifest)
     if not images:
         return bank
     rgb, depth = _read_images(root, names, bank.pose_offset, manifest["world"]["camera"])
     return SceneBank(**{**bank.__dict__, "rgb": rgb, "depth": depth})
+
+
+def _read_checked(root: Path, name: str, world: dict) -> PlanRecord:
+    """A plan's arrays (no images), refused when one holds a value it may not."""
+    path = plan_path(root, name)
+    record = read_plan(path, images=False)
+    problems = plan_problems(
+        record, name.split("/")[0], world["grid"]["n_headings"], world["camera"]["resolution"]
+    )
+    if problems:
+        raise DatasetError(
+            f"{path}: {problems[0]}, so the file is corrupt or was modified: run `activeview "
+            f"dataset verify --deep {root}`, delete the file and rerun `activeview dataset build`"
+        )
+    return record
 
 
 def _concatenate(names: list[str], records: list[PlanRecord], manifest: dict) -> SceneBank:
@@ -149,7 +166,7 @@ def _read_images(root: Path, names: list[str], offset: np.ndarray, camera: dict)
                     f[field].read_direct(arrays[field], dest_sel=np.s_[offset[p] : offset[p + 1]])
         except (OSError, KeyError, TypeError) as error:
             raise DatasetError(
-                f"{path} is corrupt or truncated ({error}): run `activeview dataset "
+                f"{path} is corrupt or truncated ({first_line(error)}): run `activeview dataset "
                 "verify`, delete it and rerun `activeview dataset build`"
             ) from None
     return arrays["rgb"], arrays["depth"]

@@ -20,13 +20,15 @@ from typing import Any
 import h5py
 import numpy as np
 
+from activeview.utils.errors import UserError, describe_os_error
+
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
 PARTIAL_SUFFIX = ".partial"
 IMAGE_CHUNK = 32  # views per compressed chunk: small enough for fast random reads
 
 
-class DatasetError(RuntimeError):
+class DatasetError(UserError):
     """A missing, incomplete, corrupt or mismatched dataset; the message names the fix."""
 
 
@@ -74,10 +76,24 @@ def plan_path(root: Path, name: str) -> Path:
 
 
 def write_plan(path: Path, record: PlanRecord, attrs: dict[str, Any]) -> None:
-    """Write a plan file atomically: readers see either nothing or the whole file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write a plan file atomically: readers see either nothing or the whole file.
+
+    A failed write (a full disk, say) removes its ``.partial`` file and raises a DatasetError.
+    """
     partial = path.with_name(path.name + PARTIAL_SUFFIX)
-    with h5py.File(partial, "w") as f:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _write_h5(partial, record, attrs)
+        os.replace(partial, path)
+    except BaseException as error:
+        partial.unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            raise _write_error(path, error) from None
+        raise
+
+
+def _write_h5(path: Path, record: PlanRecord, attrs: dict[str, Any]) -> None:
+    with h5py.File(path, "w") as f:
         for key, value in attrs.items():
             f.attrs[key] = value
         for name in RECORD_FIELDS:
@@ -96,7 +112,13 @@ def write_plan(path: Path, record: PlanRecord, attrs: dict[str, Any]) -> None:
                 )
             else:
                 f.create_dataset(name, data=value, compression="gzip" if value.size > 64 else None)
-    os.replace(partial, path)
+
+
+def _write_error(path: Path, error: OSError) -> DatasetError:
+    return DatasetError(
+        f"cannot write {describe_os_error(error, path)}; nothing half-written was kept, "
+        "rerun `activeview dataset build` to resume"
+    )
 
 
 def read_plan_attrs(path: Path) -> dict[str, Any]:
@@ -105,7 +127,7 @@ def read_plan_attrs(path: Path) -> dict[str, Any]:
             return {key: _plain(value) for key, value in f.attrs.items()}
     except OSError as error:
         raise DatasetError(
-            f"{path} is corrupt or truncated ({error}): delete it and rerun "
+            f"{path} is corrupt or truncated ({first_line(error)}): delete it and rerun "
             "`activeview dataset build` to rebuild that floor plan"
         ) from None
 
@@ -116,15 +138,20 @@ def read_plan(path: Path, images: bool = True) -> PlanRecord:
     try:
         with h5py.File(path, "r") as f:
             values = {name: f[name][()] for name in names}
-    except (OSError, KeyError) as error:
+    except (OSError, KeyError, ValueError) as error:
         raise DatasetError(
-            f"{path} is corrupt or truncated ({error}): run `activeview dataset "
+            f"{path} is corrupt or truncated ({first_line(error)}): run `activeview dataset "
             "verify`, delete the file and rerun `activeview dataset build`"
         ) from None
     values["object_kind"] = values["object_kind"].astype("U")
     for name in IMAGE_FIELDS:
         values.setdefault(name, np.zeros((0,), np.uint8))
     return PlanRecord(**values)
+
+
+def first_line(error: BaseException) -> str:
+    """HDF5 errors span lines; a one-line message keeps the first."""
+    return (str(error).splitlines() or [type(error).__name__])[0]
 
 
 def _plain(value: Any) -> Any:
@@ -145,8 +172,12 @@ def file_sha256(path: Path) -> str:
 
 def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
     partial = root / (MANIFEST + PARTIAL_SUFFIX)
-    partial.write_text(json.dumps(manifest, indent=2, sort_keys=True))
-    os.replace(partial, root / MANIFEST)
+    try:
+        partial.write_text(json.dumps(manifest, indent=2, sort_keys=True))
+        os.replace(partial, root / MANIFEST)
+    except OSError as error:
+        partial.unlink(missing_ok=True)
+        raise _write_error(root / MANIFEST, error) from None
 
 
 def read_manifest(root: Path) -> dict[str, Any]:
@@ -166,8 +197,8 @@ def read_manifest(root: Path) -> dict[str, Any]:
         manifest = json.loads(path.read_text())
     except json.JSONDecodeError as error:
         raise DatasetError(
-            f"{path} is corrupt ({error}): rerun `activeview dataset build` "
-            f"with the same --out to rewrite it"
+            f"{path} is corrupt ({first_line(error)}): delete it and rerun "
+            "`activeview dataset build` with the same --out to rewrite it"
         ) from None
     version = manifest.get("schema_version")
     if version != SCHEMA_VERSION:

@@ -30,10 +30,14 @@ TRAIN = TrainConfig()
 
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     """Add ``detector fit`` and ``detector evaluate`` to the main CLI's subcommands."""
-    detector = subparsers.add_parser("detector", help="train or evaluate the frozen detector")
+    detector = subparsers.add_parser(
+        "detector", allow_abbrev=False, help="train or evaluate the frozen detector"
+    )
     commands = detector.add_subparsers(dest="detector_command", required=True)
 
-    fit = commands.add_parser("fit", help="train CenterNet on renders of the training plans")
+    fit = commands.add_parser(
+        "fit", allow_abbrev=False, help="train CenterNet on renders of the training plans"
+    )
     fit.add_argument("--world", default=DEFAULT_WORLD, help="world YAML (default: %(default)s)")
     fit.add_argument("--out", type=Path, default=BUILTIN_WEIGHTS, help="weights file to write")
     fit.add_argument("--views", type=int, default=48_000, help="training views")
@@ -45,7 +49,9 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     fit.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     fit.set_defaults(func=fit_command)
 
-    evaluate = commands.add_parser("evaluate", help="COCO mAP of a detector on held-out plans")
+    evaluate = commands.add_parser(
+        "evaluate", allow_abbrev=False, help="COCO mAP of a detector on held-out plans"
+    )
     evaluate.add_argument(
         "--world", default=DEFAULT_WORLD, help="world YAML (default: %(default)s)"
     )

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from activeview.utils.errors import UserError
 from activeview.world.config import CameraConfig
 from activeview.world.mesh import VERTEX_FLOATS, plan_vertices
 from activeview.world.scene import FloorPlan
@@ -159,6 +160,10 @@ def perspective(fov_deg: float, near: float, far: float) -> np.ndarray:
     return projection
 
 
+class RendererError(UserError):
+    """The renderer cannot start here (no EGL, or views too large for it); the message says why."""
+
+
 def _create_context():
     import moderngl
 
@@ -168,11 +173,23 @@ def _create_context():
     try:
         return moderngl.create_context(standalone=True, backend="egl")
     except Exception as error:
-        raise RuntimeError(
+        raise RendererError(
             f"cannot create a headless OpenGL (EGL) context: {error}; install the renderer's "
             "system libraries with `make system-deps` (Debian: libegl1 libegl-mesa0 "
             "libgl1-mesa-dri)"
         ) from None
+
+
+def _check_size(ctx, resolution: int, max_targets: int) -> None:
+    """The silhouette strip is ``resolution * max_targets`` pixels wide: it must fit a texture."""
+    limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+    if resolution * max_targets > limit:
+        ctx.release()
+        raise RendererError(
+            f"camera.resolution {resolution} is too large for this OpenGL renderer (its "
+            f"{max_targets} target tiles need {resolution * max_targets} px, the limit is "
+            f"{limit}): set camera.resolution to at most {limit // max_targets // 16 * 16}"
+        )
 
 
 class Renderer:
@@ -184,6 +201,7 @@ class Renderer:
         res = camera.resolution
         self._ctx = _create_context()
         ctx = self._ctx
+        _check_size(ctx, res, max_targets)
         self._program = ctx.program(vertex_shader=_VERTEX_SHADER, fragment_shader=_FRAGMENT_SHADER)
         self._silhouette = ctx.program(
             vertex_shader=_VERTEX_SHADER, fragment_shader=_SILHOUETTE_SHADER
