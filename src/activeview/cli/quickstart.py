@@ -59,6 +59,7 @@ def _is_built(data: Path, config: WorldConfig) -> bool:
 
 def quickstart_command(args: argparse.Namespace) -> int:
     config = load_world_config(args.world)
+    args.out.mkdir(parents=True, exist_ok=True)  # a file in the way fails before any work
     if not _is_built(args.data, config):
         print(f"building the {config.name} world into {args.data}")
         build_dataset(config, args.data, workers=args.workers)

@@ -10,9 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from activeview.data.storage import PlanRecord
-from activeview.world.catalog import CATEGORY_TARGETS, OBJECT_CLASSES
-
-N_ACTIONS = 7  # columns of the transition table
+from activeview.world.catalog import CATEGORY_TARGETS, N_ACTIONS, OBJECT_CLASSES
 
 
 def plan_problems(
@@ -25,7 +23,6 @@ def plan_problems(
     n_poses, n_slots = len(record.pose_heading), record.n_targets
     n_classes, n_detections = len(OBJECT_CLASSES), record.det_labels.shape[1]
     checks = [
-        _outside("object_label", record.object_label, -1, n_classes - 1),
         _labels_problem(record, category),
         _outside("pose_heading", record.pose_heading, 0, n_headings - 1),
         _cells_problem(record),
@@ -93,6 +90,9 @@ def _outside(name: str, values: np.ndarray, lo: float, hi: float) -> str | None:
 def _labels_problem(record: PlanRecord, category: str) -> str | None:
     """Targets come first, each labelled with its own kind's class, a class of its category."""
     labels, n_slots = record.object_label, record.n_targets
+    problem = _outside("object_label", labels, -1, len(OBJECT_CLASSES) - 1)
+    if problem is not None:
+        return problem
     if (labels[:n_slots] < 0).any():
         return "object_label has furniture (-1) before a target: targets come first"
     names = np.asarray(OBJECT_CLASSES)[labels[:n_slots]]
