@@ -180,7 +180,7 @@ def _run_job(job: _Job) -> tuple[str, int]:
 
 
 def _check_existing(path: Path, expected: dict, sha256: str | None) -> None:
-    """A finished plan is kept only if it is what this build would write, byte for byte."""
+    """A finished plan is kept if its sha256 is the manifest's and its config and detector match."""
     if sha256 is not None and file_sha256(path) != sha256:
         raise DatasetError(
             f"{path} does not match the sha256 its manifest recorded (corrupt or modified): "

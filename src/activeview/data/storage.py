@@ -204,6 +204,7 @@ def read_manifest(root: Path) -> dict[str, Any]:
     if version != SCHEMA_VERSION:
         raise DatasetError(
             f"{root} has dataset schema version {version}, this activeview reads "
-            f"version {SCHEMA_VERSION}: rebuild it with `activeview dataset build`"
+            f"version {SCHEMA_VERSION}: rebuild it with `activeview dataset build` into a "
+            "fresh --out directory"
         )
     return manifest

@@ -1,14 +1,10 @@
-"""The base of runtime failures that the CLI reports in one line, without a traceback."""
+"""Failures the CLI reports in one line, without a traceback, and the one-line form of OS errors."""
 
 import errno
 
 
 class UserError(RuntimeError):
     """A failure the user can fix (the message says how), raised outside config parsing."""
-
-
-class PathError(UserError):
-    """An OS error on a path the user chose (no space, not writable, a file in the way)."""
 
 
 _FIXES = {
@@ -30,7 +26,3 @@ def describe_os_error(error: OSError, path: object = None) -> str:
     if fix is None:
         fix = (error.strerror or str(error)).splitlines()[0]
     return f"{where}: {fix}" if where is not None else fix
-
-
-def path_error(error: OSError, path: object = None) -> PathError:
-    return PathError(describe_os_error(error, path))
