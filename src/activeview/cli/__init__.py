@@ -2,9 +2,8 @@
 
 Each subcommand module has ``add_arguments(subparsers)``; ``fit`` is a LightningCLI of its own
 (its helpers in ``arguments``). Every command raises :class:`~activeview.utils.errors.UserError`
-for what a user can fix, which ``main`` prints in one line.
+for what a user can fix, which ``main`` prints in one line. Nothing is imported here, so that
+``python -m activeview.cli.main`` runs its module once.
 """
 
-from activeview.cli.main import main
-
-__all__ = ["main"]
+__all__ = ["arguments", "dataset", "detector", "evaluate", "fit", "main", "quickstart", "reproduce"]
