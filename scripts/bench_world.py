@@ -4,7 +4,9 @@
 
 Prints views rendered per second, views rendered + detected + stored per second (one process),
 batched-env transitions per second at 1024 parallel episodes with and without image gathering,
-and the single env's step time next to gymnasium's CartPole-v1, measured in the same run.
+the single env's step time next to gymnasium's CartPole-v1, and the transitions per second of
+the single env and of the vector env at 1024 sub-envs (gymnasium's own step benchmarks), all
+measured in the same run.
 Without --dataset, a one-plan dataset is built in a temporary directory first.
 """
 
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import gymnasium
 import numpy as np
+from gymnasium.utils.performance import benchmark_step, benchmark_vector_step
 
 from activeview.data import load_bank
 from activeview.data.build import build_dataset, build_floorplan
@@ -82,6 +85,18 @@ def step_time(env: gymnasium.Env, steps: int) -> float:
     return (time.perf_counter() - start) / steps
 
 
+def bench_vector_vs_single(bank, images: bool, n_envs: int, seconds: int) -> tuple[float, float]:
+    """Transitions per second of ``gymnasium.make`` and of ``make_vec`` with ``n_envs``."""
+    single = gymnasium.make(ENV_ID, bank=bank, images=images)
+    vector = gymnasium.make_vec(
+        ENV_ID, num_envs=n_envs, vectorization_mode="vector_entry_point", bank=bank, images=images
+    )
+    return (
+        benchmark_step(single, target_duration=seconds, seed=0),
+        benchmark_vector_step(vector, target_duration=seconds, seed=0),
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--world", default="configs/world/default.yaml")
@@ -118,6 +133,13 @@ def main() -> None:
             f"single env step:  {ours * 1e6:8.1f} us   (CartPole-v1: {cartpole * 1e6:.1f} us, "
             f"ratio {ours / cartpole:.1f}x)"
         )
+        for images in (False, True):
+            single, vector = bench_vector_vs_single(bank, images, args.envs, seconds=3)
+            print(
+                f"vector env, {args.envs} sub-envs, images={images!s:<5}: "
+                f"{vector:12.0f} transitions/s (single env {single:.0f}/s, "
+                f"ratio {vector / single:.0f}x)"
+            )
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ def test_single_env_matches_the_batched_one_step_for_step(scene_bank):
 
 
 def single_episode(env, episode, actions):
-    obs, info = env.reset(options={"episode": int(episode)})
+    obs, info = env.reset(options={"episode_id": int(episode)})
     trajectory = [(obs, None, None, info)]
     for action in actions:
         obs, reward, _, truncated, info = env.step(action)

@@ -1,6 +1,8 @@
 """The registered gymnasium environment ``activeview/ActiveObjectDetection-v0``."""
 
 import dataclasses
+import subprocess
+import sys
 import warnings
 
 import gymnasium as gym
@@ -66,13 +68,13 @@ def test_an_invalid_action_is_a_one_line_error_naming_it_and_the_valid_range(env
 
 
 def test_reset_draws_episodes_with_its_seed_or_takes_the_one_asked_for(env):
-    first = [env.reset(seed=seed)[1]["episode"] for seed in range(10)]
-    assert first == [env.reset(seed=seed)[1]["episode"] for seed in range(10)]
+    first = [env.reset(seed=seed)[1]["episode_id"] for seed in range(10)]
+    assert first == [env.reset(seed=seed)[1]["episode_id"] for seed in range(10)]
     assert len(set(first)) > 1
-    obs, info = env.reset(options={"episode": 5})
-    assert info["episode"] == 5
+    obs, info = env.reset(options={"episode_id": 5})
+    assert info["episode_id"] == 5
     with pytest.raises(ValueError, match="is not one of this env's"):
-        env.reset(options={"episode": -1})
+        env.reset(options={"episode_id": -1})
 
 
 def test_category_and_split_restrict_the_episodes(scene_bank):
@@ -124,3 +126,44 @@ def test_render_returns_the_current_rgb_view(scene_bank):
     no_images = dataclasses.replace(scene_bank, rgb=None, depth=None)
     with pytest.raises(ValueError, match="render_mode 'rgb_array' is not available"):
         gym.make(ENV_ID, bank=no_images, images=False, render_mode="rgb_array")
+
+
+def test_importing_the_package_registers_the_env_without_loading_the_heavy_stack():
+    # A fresh interpreter: this test session has imported activeview.envs already.
+    code = (
+        "import sys, gymnasium, activeview\n"
+        "spec = gymnasium.spec('activeview/ActiveObjectDetection-v0')\n"
+        "print(spec.entry_point, spec.vector_entry_point)\n"
+        "print(sorted(m for m in ('torch', 'lightning', 'mlflow', 'activeview.envs')"
+        " if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.splitlines()
+    assert out == [
+        "activeview.envs.active_detection:ActiveObjectDetectionEnv "
+        "activeview.envs.vector:ActiveObjectDetectionVectorEnv",
+        "[]",
+    ]
+
+
+@pytest.mark.parametrize("images", [True, False])
+def test_standard_wrappers_and_the_env_checker_accept_the_env(scene_bank, images):
+    env = gym.make(ENV_ID, bank=scene_bank, images=images)
+    env = gym.wrappers.FlattenObservation(env)
+    env = gym.wrappers.TimeLimit(env, max_episode_steps=4)
+    env = gym.wrappers.RecordEpisodeStatistics(env)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        # Checking through wrappers is the point here; the checker warns that it is wrapped.
+        warnings.filterwarnings("ignore", message=".*different from the unwrapped version")
+        check_env(env, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    assert obs in env.observation_space and obs.ndim == 1 and "episode_id" in info
+    rewards, truncated = [], False
+    while not truncated:
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert obs in env.observation_space and not terminated
+        rewards.append(reward)
+    assert info["episode"]["l"] == 4 == len(rewards)
+    assert info["episode"]["r"] == pytest.approx(sum(rewards))

@@ -1,10 +1,9 @@
-"""Environments over a scene bank: a batched one for rollouts and the gymnasium wrapper.
+"""Environments over a scene bank: a batched one for rollouts and the gymnasium env and vector env.
 
-Importing this package registers ``activeview/ActiveObjectDetection-v0`` with gymnasium.
+``import activeview`` registers ``activeview/ActiveObjectDetection-v0`` (both entry points).
 """
 
-import gymnasium
-
+from activeview import ENV_ID
 from activeview.envs.active_detection import ActiveObjectDetectionEnv
 from activeview.envs.batched import (
     DEFAULT_HORIZON,
@@ -15,18 +14,14 @@ from activeview.envs.batched import (
     observation_space,
 )
 from activeview.envs.episodes import bank_splits, episode_categories, plan_split, select_episodes
-
-ENV_ID = "activeview/ActiveObjectDetection-v0"
-
-gymnasium.register(
-    id=ENV_ID, entry_point="activeview.envs.active_detection:ActiveObjectDetectionEnv"
-)
+from activeview.envs.vector import ActiveObjectDetectionVectorEnv
 
 __all__ = [
     "DEFAULT_HORIZON",
     "DEFAULT_MAX_DEPTH",
     "ENV_ID",
     "ActiveObjectDetectionEnv",
+    "ActiveObjectDetectionVectorEnv",
     "BatchedEnv",
     "Info",
     "Observation",

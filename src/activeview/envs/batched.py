@@ -72,9 +72,10 @@ class BatchedEnv:
     Observations are dicts of stacked arrays (``rgb (B,H,W,3) uint8``, ``depth (B,H,W,1)``
     float32 metres clipped to ``max_depth``, ``target (B,9)`` = :data:`TARGET_FIELDS`).
     The reward of a step is the reward at the pose it reaches.
-    Unlike gymnasium's vector envs there is no autoreset: a batch starts together, never
-    terminates and truncates together after ``horizon`` steps, which is what evaluation and
-    online rollouts need. ``images=False`` skips gathering views (``target`` only).
+    There is no autoreset: a batch starts together, never terminates and truncates together
+    after ``horizon`` steps, which is what evaluation and online rollouts need (the gymnasium
+    vector env :class:`~activeview.envs.vector.ActiveObjectDetectionVectorEnv` adds autoreset).
+    ``images=False`` skips gathering views (``target`` only).
     """
 
     def __init__(
@@ -151,7 +152,7 @@ class BatchedEnv:
         bank, pose = self.bank, self.pose
         matched = bank.matched_detections[pose, self.slot]
         return {
-            "episode": self.episode.copy(),
+            "episode_id": self.episode.copy(),
             "pose": pose.copy(),
             "cell": bank.pose_cell[pose],
             "heading": bank.pose_heading[pose],

@@ -50,3 +50,19 @@ def select_episodes(
             f"{held or 'none'}, splits {list(bank_splits(bank))})"
         )
     return ids
+
+
+def check_episode_ids(requested: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+    """``requested`` as int64 episode ids; a ValueError names one that is not in ``allowed``."""
+    ids = np.asarray(requested)
+    if not np.issubdtype(ids.dtype, np.integer):
+        raise ValueError(
+            f"episode_id must be integers (indices into the bank's episodes), got {requested!r}"
+        )
+    outside = ids[~np.isin(ids, allowed)]
+    if outside.size:
+        raise ValueError(
+            f"episode_id {outside[0]} is not one of this env's {allowed.size} episodes "
+            f"(bank episode ids {allowed.min()}..{allowed.max()})"
+        )
+    return ids.astype(np.int64)

@@ -56,7 +56,7 @@ def rollout(policy: Policy, env: BatchedEnv, episode_ids: np.ndarray, seed: Seed
         matched.append(info["matched_detections"])
         classes.append(info["class_detections"])
     return Rollout(
-        episode=info["episode"],
+        episode=info["episode_id"],
         pose=np.stack(poses, axis=1),
         action=np.stack(actions, axis=1),
         reward=np.stack(rewards, axis=1),
