@@ -1,4 +1,4 @@
-"""``activeview dataset build | verify | info``."""
+"""``activeview dataset build | verify | info | export-minari``."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from pathlib import Path
 
 from activeview.data.build import build_dataset
 from activeview.data.inspect import dataset_info, verify_dataset
+from activeview.envs.batched import DEFAULT_HORIZON
+from activeview.policies import POLICIES
 from activeview.world.config import load_world_config
 
 
@@ -53,6 +55,32 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=info_command)
 
+    export = commands.add_parser(
+        "export-minari",
+        help="write a behaviour policy's episodes on the training plans as a Minari dataset",
+    )
+    export.add_argument("--dataset", required=True, type=Path, help="dataset directory")
+    export.add_argument("--policy", choices=sorted(POLICIES), default="expert")
+    export.add_argument("--episodes", type=int, default=1000, help="episodes to write")
+    export.add_argument("--seed", type=int, default=0)
+    export.add_argument("--horizon", type=int, default=DEFAULT_HORIZON, help="steps per episode")
+    export.add_argument("--category", default=None, help="one room category (default: all)")
+    export.add_argument(
+        "--no-images", action="store_true", help="observe the target only (no rgb, depth)"
+    )
+    export.add_argument(
+        "--dataset-id",
+        default=None,
+        help="Minari id (default: activeview/<dataset directory>-<policy>-v0)",
+    )
+    export.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="Minari root directory (default: $MINARI_DATASETS_PATH, else ~/.minari/datasets)",
+    )
+    export.set_defaults(func=export_minari_command)
+
 
 def build_command(args: argparse.Namespace) -> int:
     config = load_world_config(args.world)
@@ -92,4 +120,25 @@ def info_command(args: argparse.Namespace) -> int:
                 f"{category:<12} {split:<6} {row['plans']:>5} {row['poses']:>7} "
                 f"{row['targets']:>7} {row['episodes']:>8} {row['bytes'] / 1e6:>7.1f}"
             )
+    return 0
+
+
+def export_minari_command(args: argparse.Namespace) -> int:
+    from activeview.training.export import export_minari  # Minari loads only for exports
+
+    written = export_minari(
+        args.dataset,
+        args.out,
+        args.policy,
+        args.episodes,
+        args.seed,
+        dataset_id=args.dataset_id,
+        category=args.category,
+        horizon=args.horizon,
+        images=not args.no_images,
+    )
+    print(
+        f"{written.path}: Minari dataset {written.dataset_id}, {written.episodes} {args.policy} "
+        f"episodes, {written.steps} steps, mean return {written.mean_return:.3f}"
+    )
     return 0
