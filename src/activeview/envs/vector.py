@@ -77,8 +77,6 @@ class ActiveObjectDetectionVectorEnv(VectorEnv[Observation, np.ndarray, np.ndarr
         self.single_action_space = self._batch.single_action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._all = np.ones(num_envs, dtype=bool)  # every info key is present for every env
-        self._all.flags.writeable = False
         self._ended = False  # NEXT_STEP: the last step truncated every episode
 
     @property
@@ -106,9 +104,10 @@ class ActiveObjectDetectionVectorEnv(VectorEnv[Observation, np.ndarray, np.ndarr
             return obs, reward, terminated, truncated, info
         final_obs = np.empty(self.num_envs, dtype=object)
         final_obs[:] = [{key: value[i] for key, value in obs.items()} for i in range(self.num_envs)]
+        final = {"final_obs": final_obs, "final_info": info}
         obs, reset_info = self._start(None)
-        final = {"final_obs": final_obs, "_final_obs": self._all, "final_info": info}
-        return obs, reward, terminated, truncated, {**reset_info, **final, "_final_info": self._all}
+        masks = {f"_{key}": self._every() for key in final}
+        return obs, reward, terminated, truncated, {**reset_info, **final, **masks}
 
     def _start(self, options: dict[str, Any] | None) -> tuple[Observation, dict[str, Any]]:
         if options is not None and "episode_id" in options:
@@ -127,4 +126,8 @@ class ActiveObjectDetectionVectorEnv(VectorEnv[Observation, np.ndarray, np.ndarr
         return obs, self._masked(info)
 
     def _masked(self, info: Info) -> dict[str, Any]:
-        return {**info, **{f"_{key}": self._all for key in info}}
+        return {**info, **{f"_{key}": self._every() for key in info}}
+
+    def _every(self) -> np.ndarray:
+        # Every info key is present for every sub-env; wrappers may update masks in place.
+        return np.ones(self.num_envs, dtype=bool)
