@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from gymnasium.vector import AutoresetMode
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
@@ -82,6 +83,15 @@ class SB3Policy:
         return action.astype(np.int64)
 
 
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    # SB3's networks are small: more threads cost more than they save (30x on a busy machine).
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 @pytest.fixture(scope="module")
 def test_bank(tiny_dataset):
     return load_bank(tiny_dataset, splits=["test"], images=True)
@@ -131,8 +141,8 @@ def check_trained(model: PPO, steps: int) -> None:
 
 def test_ppo_trains_on_the_env_and_is_evaluated_by_activeview(tiny_dataset, test_bank):
     model = PPO("MultiInputPolicy", make_env(tiny_dataset), **PPO_ARGS)
-    model.learn(total_timesteps=2048)
-    check_trained(model, 2048)
+    model.learn(total_timesteps=4096)
+    check_trained(model, 4096)
     check_evaluation(model, test_bank)
 
 
@@ -147,6 +157,6 @@ def test_ppo_trains_on_the_vector_env_and_is_evaluated_by_activeview(tiny_datase
 def test_ppo_trains_on_the_image_observations_of_the_vector_env(tiny_dataset, test_bank):
     # MultiInputPolicy: SB3's CNN over rgb, depth and target flattened beside it.
     model = PPO("MultiInputPolicy", make_vec_env(tiny_dataset, 16, images=True), **PPO_ARGS)
-    model.learn(total_timesteps=2048)
-    check_trained(model, 2048)
+    model.learn(total_timesteps=4096)
+    check_trained(model, 4096)
     check_evaluation(model, test_bank, images=True)
