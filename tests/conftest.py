@@ -12,6 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# Before any test renders in-process: once Mesa's LLVM is loaded, loading triton's (which torch's
+# optimisers import on first use) crashes the process (activeview.data.build.check_renderer).
+import torch._dynamo  # noqa: F401
+
 from activeview.data.bank import Episodes, SceneBank
 from activeview.detection.reward import CONFIDENT_SCORE
 from activeview.world.catalog import CATEGORIES, CATEGORY_TARGETS, OBJECT_CLASSES

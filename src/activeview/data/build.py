@@ -40,7 +40,7 @@ from activeview.utils.errors import ConfigError
 from activeview.utils.hashing import file_sha256
 from activeview.world.annotate import Annotations, annotate
 from activeview.world.catalog import OBJECT_CLASSES
-from activeview.world.config import WorldConfig
+from activeview.world.config import CameraConfig, WorldConfig
 from activeview.world.floorplan import generate_floorplan, plan_ids
 from activeview.world.grid import PoseGraph, build_pose_graph
 from activeview.world.renderer import Renderer
@@ -236,11 +236,26 @@ def build_dataset(
         else:
             todo.append(_Job(config, str(out), category, split, i))
     if todo:
-        Renderer(config.camera).close()  # fails in one line where EGL or the size is wrong
+        check_renderer(config.camera)
     out.mkdir(parents=True, exist_ok=True)
     if todo:
         _run_jobs(todo, workers, progress)
     return finalize_manifest(config, out, detector_checksum)
+
+
+def check_renderer(camera: CameraConfig) -> None:
+    """Start and close a renderer, so that no EGL or a size too large fails in one line before
+    anything is written.
+
+    In a fresh process, never this one: once Mesa's LLVM is loaded, loading triton's (which
+    torch's optimisers import) crashes the process, and ``quickstart`` trains right after a build.
+    """
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
+        pool.submit(_start_renderer, camera).result()
+
+
+def _start_renderer(camera: CameraConfig) -> None:
+    Renderer(camera).close()
 
 
 def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> None:

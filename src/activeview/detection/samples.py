@@ -30,6 +30,10 @@ def render_detection_samples(
     Every target object with at least ``min_pixels`` visible pixels is a ground-truth box (the
     normalised box of its visible pixels); the rest of each image is background.
     """
+    # Before rendering: once Mesa's LLVM is loaded into a process, loading triton's (which torch's
+    # optimisers import on first use) crashes it, and detector training follows the renders.
+    import torch._dynamo  # noqa: F401
+
     plans = [generate_floorplan(world, *plan_id) for plan_id in plan_ids(world, split)]
     if not plans:
         raise ConfigError(f"world {world.name!r} has no {split} floor plans: raise splits.{split}")
