@@ -1,30 +1,55 @@
-"""Training throughput of an experiment config, and where the time goes.
+"""Training throughput of an experiment config, and where the time goes; or the d3rlpy anchor.
 
     python scripts/bench_train.py --config configs/experiment/quickstart.yaml [--steps 30]
+    python scripts/bench_train.py --anchor d3rlpy [--repeats 10] [--variant LABEL=JSON ...]
 
-Builds the experiment's model and data module exactly as ``activeview fit`` does (no trainer,
-no MLflow run), then times training steps split into data loading (sampling windows and
-gathering their views) and forward/backward/optimiser, and one online rollout of the
-configured number of episodes. Prints samples (windows and supervised actions) per second and
-the shares: data loading of a step, rollouts of the online stage (one rollout per
-``steps_per_epoch`` steps).
+``--config`` builds the experiment's model and data module exactly as ``activeview fit`` does
+(no trainer, no MLflow run), then times training steps split into data loading (sampling
+windows and gathering their views) and forward/backward/optimiser under the config's
+``trainer.precision``, and one online rollout of the configured number of episodes. Prints
+samples (windows and supervised actions) per second and the shares: data loading of a step,
+rollouts of the online stage (one rollout per ``steps_per_epoch`` steps).
+
+``--anchor d3rlpy`` times one update of d3rlpy 2.8.1's DiscreteDecisionTransformer and one
+training step of activeview's DecisionTransformer (its defaults) at the same shape: batch 64,
+context 10, embedding 128, 3 layers, 4 heads; d3rlpy reads a 4x64x64 uint8 view through its
+Nature CNN (``PixelEncoderFactory(feature_size=128)``), activeview RGB 3x64x64 plus depth
+1x64x64. Both train on one fixed batch (no data loading), in one process, in interleaved
+repeats. Each ``--variant`` adds an activeview contestant with its own settings, a JSON object
+of ``precision`` (Lightning's trainer.precision), ``observation`` (ObservationConfig fields;
+``rgb``/``depth`` dicts of ImageEncoderConfig fields), ``channels_last``, ``compile`` and
+``threads``. The last line is ``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s
+of the defaults. d3rlpy lives outside the project's environment (it pins another gymnasium):
+``make bench`` installs it into build/d3rlpy, which ``--d3rlpy-path`` puts on sys.path here only.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import AbstractContextManager
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
 
 import lightning as L
 import numpy as np
 import torch
+from lightning.pytorch.plugins.precision import MixedPrecision, Precision
 
 from activeview.cli.fit import ActiveViewCLI
 from activeview.envs import BatchedEnv
 from activeview.evaluation.rollout import rollout
+from activeview.models.decision_transformer import DTConfig
+from activeview.models.encoders import ImageEncoderConfig, ObservationConfig
 from activeview.training.datamodule import TrajectoryDataModule
+from activeview.training.dt_module import DecisionTransformerModule
+from activeview.world.catalog import N_ACTIONS, OBJECT_CLASSES
+
+ANCHOR_BATCH, ANCHOR_CONTEXT, ANCHOR_SIZE = 64, 10, 64
+ANCHOR_PRECISION = "bf16-mixed"  # the experiments' trainer.precision
 
 
 class ModelAndDataCLI(ActiveViewCLI):
@@ -36,10 +61,31 @@ class ModelAndDataCLI(ActiveViewCLI):
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--config", required=True)
+    parser.add_argument("--config")
+    parser.add_argument("--anchor", choices=["d3rlpy"])
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--warmup", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=10, help="anchor: timed steps each")
+    parser.add_argument("--variant", action="append", default=[], metavar="LABEL=JSON")
+    parser.add_argument("--d3rlpy-path", default="build/d3rlpy")
     args, overrides = parser.parse_known_args()
+    if (args.config is None) == (args.anchor is None):
+        parser.error("give one of --config or --anchor")
+    if args.anchor:
+        if overrides:
+            parser.error(f"unknown arguments: {' '.join(overrides)}")
+        return bench_anchor(args)
+    return bench_config(args, overrides)
+
+
+def precision_context(precision: str) -> AbstractContextManager:
+    """The autocast context Lightning's trainer wraps a training step in (CPU)."""
+    if precision in ("bf16-mixed", "16-mixed"):
+        return MixedPrecision(precision, device="cpu").forward_context()
+    return Precision().forward_context()
+
+
+def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
     cli = ModelAndDataCLI(
         L.LightningModule,
         TrajectoryDataModule,
@@ -49,6 +95,7 @@ def main() -> int:
         save_config_callback=None,
     )
     model, data = cli.model, cli.datamodule
+    precision = str(cli.config_init.trainer.precision or "32-true")
     started = time.perf_counter()
     data.setup("fit")
     print(f"setup (bank + offline buffer): {time.perf_counter() - started:.1f} s")
@@ -60,7 +107,8 @@ def main() -> int:
         t0 = time.perf_counter()
         batch = next(batches)
         t1 = time.perf_counter()
-        loss = model.training_step(batch, step)
+        with precision_context(precision):
+            loss = model.training_step(batch, step)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
@@ -71,7 +119,10 @@ def main() -> int:
     step_time = float(np.mean(load) + np.mean(compute))
     windows = data.batch_size / step_time
     actions = int(batch["mask"].sum()) / step_time
-    print(f"threads: {torch.get_num_threads()}, batch {data.batch_size} windows x K={data.context}")
+    print(
+        f"threads: {torch.get_num_threads()}, batch {data.batch_size} windows x K={data.context}, "
+        f"precision {precision}"
+    )
     print(
         f"training step: {step_time * 1e3:.0f} ms = data {np.mean(load) * 1e3:.1f} ms "
         f"({np.mean(load) / step_time:.1%}) + forward/backward/step {np.mean(compute) * 1e3:.0f} ms"
@@ -105,6 +156,169 @@ def endless(loader: Iterable) -> Iterator:
     """Batches past the end of an epoch (the loader yields ``steps_per_epoch`` per pass)."""
     while True:
         yield from loader
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One activeview contestant of the anchor (see the module docstring)."""
+
+    precision: str = ANCHOR_PRECISION
+    observation: ObservationConfig = ObservationConfig()
+    channels_last: bool = False
+    compile: bool = False
+    threads: int | None = None
+
+
+def parse_variant(text: str) -> tuple[str, Variant]:
+    label, _, spec = text.partition("=")
+    settings = json.loads(spec or "{}")
+    unknown = set(settings) - {field.name for field in fields(Variant)}
+    if unknown:
+        raise SystemExit(f"--variant {label}: unknown settings {sorted(unknown)}")
+    observation = dict(settings.pop("observation", {}))
+    for key in ("rgb", "depth"):
+        if isinstance(observation.get(key), dict):
+            observation[key] = ImageEncoderConfig(**observation[key])
+    return label, replace(Variant(**settings), observation=ObservationConfig(**observation))
+
+
+@dataclass
+class Contestant:
+    """A named training step and the parameter count of what it trains."""
+
+    name: str
+    step: Callable[[], None]
+    parameters: int
+    threads: int | None = None
+
+
+def d3rlpy_contestant(path: str, rng: np.random.Generator) -> Contestant:
+    """d3rlpy's DiscreteDecisionTransformer at the anchor shape, one ``update`` per step."""
+    if not Path(path, "d3rlpy").is_dir():
+        raise SystemExit(f"d3rlpy is not installed under {path}: run `make bench` once")
+    sys.path.insert(0, str(Path(path).resolve()))
+    import d3rlpy
+    from d3rlpy.dataset import TrajectoryMiniBatch
+
+    config = d3rlpy.algos.DiscreteDecisionTransformerConfig(
+        batch_size=ANCHOR_BATCH,
+        context_size=ANCHOR_CONTEXT,
+        max_timestep=ANCHOR_CONTEXT,
+        num_heads=4,
+        num_layers=3,
+        encoder_factory=d3rlpy.models.PixelEncoderFactory(feature_size=128),
+        observation_scaler=d3rlpy.preprocessing.PixelObservationScaler(),
+    )
+    algo = config.create(device="cpu:0")
+    algo.create_impl((4, ANCHOR_SIZE, ANCHOR_SIZE), N_ACTIONS)
+    shape = (ANCHOR_BATCH, ANCHOR_CONTEXT)
+    views = rng.integers(0, 256, (*shape, 4, ANCHOR_SIZE, ANCHOR_SIZE), dtype=np.uint8)
+    zeros = np.zeros((*shape, 1), dtype=np.float32)
+    batch = TrajectoryMiniBatch(
+        observations=views.astype(np.float32),  # d3rlpy's batches are float32
+        actions=rng.integers(0, N_ACTIONS, (*shape, 1)).astype(np.float32),
+        rewards=zeros,
+        returns_to_go=rng.random((*shape, 1), dtype=np.float32),
+        terminals=zeros,
+        timesteps=np.tile(np.arange(ANCHOR_CONTEXT, dtype=np.float32), (ANCHOR_BATCH, 1)),
+        masks=np.ones(shape, dtype=np.float32),
+        length=ANCHOR_CONTEXT,
+    )
+    parameters = sum(p.numel() for p in algo.impl.modules.transformer.parameters())
+    return Contestant("d3rlpy DiscreteDecisionTransformer", lambda: algo.update(batch), parameters)
+
+
+def anchor_batch(rng: np.random.Generator) -> dict[str, torch.Tensor]:
+    """A batch of full windows in the data module's format (uint8 rgb, float16 depth)."""
+    shape = (ANCHOR_BATCH, ANCHOR_CONTEXT)
+    size = (ANCHOR_SIZE, ANCHOR_SIZE)
+    arrays = {
+        "rgb": rng.integers(0, 256, (*shape, 3, *size), dtype=np.uint8),
+        "depth": (10 * rng.random((*shape, 1, *size))).astype(np.float16),
+        "target": rng.random((*shape, 9), dtype=np.float32),
+        "target_class": rng.integers(0, len(OBJECT_CLASSES), shape),
+        "rtg": rng.random(shape, dtype=np.float32) * ANCHOR_CONTEXT,
+        "timestep": np.tile(np.arange(ANCHOR_CONTEXT), (ANCHOR_BATCH, 1)),
+        "action": rng.integers(0, N_ACTIONS, shape),
+        "mask": np.ones(shape, dtype=bool),
+    }
+    return {key: torch.from_numpy(value) for key, value in arrays.items()}
+
+
+def activeview_contestant(label: str, variant: Variant, seed: int) -> Contestant:
+    """activeview's DT at the anchor shape: a training step as the trainer runs it."""
+    torch.manual_seed(seed)
+    dt = DTConfig(context=ANCHOR_CONTEXT, horizon=ANCHOR_CONTEXT, n_layer=3, n_head=4, n_embd=128)
+    module = DecisionTransformerModule(dt=dt, observation=variant.observation)
+    module.log_dict = lambda *args, **kwargs: None  # no trainer to log to
+    parameters = sum(p.numel() for p in module.parameters())
+    batch = anchor_batch(np.random.default_rng(seed))
+    if variant.channels_last:
+        module = module.to(memory_format=torch.channels_last)
+        for key in ("rgb", "depth"):  # (B, K, C, H, W): channels last per view
+            flat = batch[key].flatten(0, 1).contiguous(memory_format=torch.channels_last)
+            batch[key] = flat.unflatten(0, batch[key].shape[:2])
+    if variant.compile:
+        module.model = torch.compile(module.model)
+    optimizers = module.configure_optimizers()
+    optimizer, schedule = optimizers["optimizer"], optimizers["lr_scheduler"]["scheduler"]
+    module.train()
+
+    def step() -> None:
+        with precision_context(variant.precision):
+            loss = module.training_step(batch, 0)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(module.parameters(), 1.0)
+        optimizer.step()
+        schedule.step()
+
+    name = f"activeview DecisionTransformer [{label}]"
+    return Contestant(name, step, parameters, variant.threads)
+
+
+def rates(seconds: list[float]) -> str:
+    windows = ANCHOR_BATCH / np.array(seconds)
+    actions = windows * ANCHOR_CONTEXT
+    low, mid, high = np.percentile(windows, [0, 50, 100])
+    a_low, a_mid, a_high = np.percentile(actions, [0, 50, 100])
+    return (
+        f"windows/s min/median/max {low:.0f}/{mid:.0f}/{high:.0f}, "
+        f"supervised actions/s {a_low:.0f}/{a_mid:.0f}/{a_high:.0f}, "
+        f"median step {np.median(seconds) * 1e3:.0f} ms"
+    )
+
+
+def bench_anchor(args: argparse.Namespace) -> int:
+    rng = np.random.default_rng(0)
+    variants = [("defaults", Variant())] + [parse_variant(text) for text in args.variant]
+    contestants = [d3rlpy_contestant(args.d3rlpy_path, rng)]
+    contestants += [activeview_contestant(label, v, seed=0) for label, v in variants]
+    default_threads = torch.get_num_threads()
+    times: list[list[float]] = [[] for _ in contestants]
+    # Warm-up steps are not timed (allocator, oneDNN kernels, compilation); then one step of
+    # each contestant per round, so load swings on a shared machine hit all of them alike.
+    for round_index in range(args.warmup + args.repeats):
+        for contestant, seconds in zip(contestants, times, strict=True):
+            torch.set_num_threads(contestant.threads or default_threads)
+            started = time.perf_counter()
+            contestant.step()
+            if round_index >= args.warmup:
+                seconds.append(time.perf_counter() - started)
+    torch.set_num_threads(default_threads)
+    print(
+        f"anchor: batch {ANCHOR_BATCH} x context {ANCHOR_CONTEXT}, {ANCHOR_SIZE} px, "
+        f"{args.repeats} interleaved repeats, {default_threads} threads"
+    )
+    for contestant, seconds in zip(contestants, times, strict=True):
+        print(f"{contestant.name}: {contestant.parameters / 1e6:.2f} M parameters")
+        print(f"  {rates(seconds)}")
+    reference = np.median(ANCHOR_BATCH / np.array(times[0]))
+    ratios = [np.median(ANCHOR_BATCH / np.array(s)) / reference for s in times[1:]]
+    for (label, _), ratio in list(zip(variants, ratios, strict=True))[1:]:
+        print(f"variant {label}: {ratio:.2f}x d3rlpy ({ratio / ratios[0]:.2f}x the defaults)")
+    print(f"anchor ratio: {ratios[0]:.2f}x")
+    return 0
 
 
 if __name__ == "__main__":

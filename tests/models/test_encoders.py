@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import pytest
 import torch
@@ -127,6 +128,8 @@ def test_config_lists_become_tuples_and_configs_are_hashable() -> None:
         ({"channels": ()}, "channels"),
         ({"channels": (8, 0)}, "channels"),
         ({"features": 0}, "features"),
+        ({"stem_stride": 0}, "stem_stride"),
+        ({"stem_stride": 32, "image_size": 16}, "shrink a 16 px view to nothing"),
         ({"backbone": "no_such_net"}, "timm.list_models"),
         ({"pretrained": True}, "timm backbones only"),
         ({"weights": "cnn.pt"}, "timm backbones only"),
@@ -135,6 +138,43 @@ def test_config_lists_become_tuples_and_configs_are_hashable() -> None:
 def test_bad_image_config_is_refused(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         ImageEncoderConfig(**kwargs)
+
+
+@pytest.mark.parametrize(("stem_stride", "kernel", "first_map"), [(2, 3, 8), (4, 4, 4), (1, 3, 16)])
+def test_the_stem_stride_sets_the_first_block(
+    stem_stride: int, kernel: int, first_map: int
+) -> None:
+    config = ImageEncoderConfig(
+        channels=(8, 16), image_size=16, features=16, stem_stride=stem_stride
+    )
+    encoder = ObservationEncoder(ObservationConfig(rgb=config, depth=None, target=None), EMBED)
+    stem = encoder.rgb.backbone[0]
+    assert (stem.kernel_size, stem.stride) == ((kernel, kernel), (stem_stride, stem_stride))
+    assert config.cnn_output_size() == (first_map + 1) // 2
+    assert encoder(observations(2, hw=(16, 16))).shape == (2, EMBED)
+
+
+def test_fused_rgbd_is_one_encoder_that_sees_both_views() -> None:
+    torch.manual_seed(0)
+    fused = ObservationEncoder(tiny_observation(), EMBED).eval()
+    assert fused.rgb is None and fused.depth is None
+    assert fused.rgbd.backbone[0].in_channels == 4
+    obs = observations(4)
+    for key in ("rgb", "depth"):
+        changed = dict(obs, **{key: obs[key].flip(0)})
+        assert not torch.allclose(fused(obs), fused(changed)), key
+    separate = ObservationEncoder(replace(tiny_observation(), fuse_rgbd=False), EMBED)
+    assert separate.rgbd is None
+    assert (separate.rgb.backbone[0].in_channels, separate.depth.backbone[0].in_channels) == (3, 1)
+    # Fusion halves the image encoders' parameters: one backbone and head instead of two.
+    count = lambda module: sum(p.numel() for p in module.parameters())  # noqa: E731
+    assert count(fused.rgbd) < count(separate.rgb) + count(separate.depth)
+
+
+def test_fusion_needs_both_views() -> None:
+    only_rgb = replace(tiny_observation(depth=False), fuse_rgbd=True)
+    encoder = ObservationEncoder(only_rgb, EMBED)
+    assert not only_rgb.fused and encoder.rgbd is None and encoder.rgb is not None
 
 
 def test_gradient_reaches_every_encoder_parameter() -> None:
@@ -149,7 +189,9 @@ def test_gradient_reaches_every_encoder_parameter() -> None:
 
 def timm_observation(**image: object) -> ObservationConfig:
     config = ImageEncoderConfig(backbone=TIMM_NAME, image_size=32, features=16, **image)
-    return ObservationConfig(rgb=config, depth=config, target=None, target_class=False)
+    return ObservationConfig(
+        rgb=config, depth=config, target=None, target_class=False, fuse_rgbd=False
+    )
 
 
 def test_timm_backbone_runs_on_rgb_and_depth() -> None:

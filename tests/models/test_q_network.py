@@ -53,7 +53,7 @@ def test_outputs_of_an_observation_do_not_depend_on_the_rest_of_the_batch():
 def test_gradients_reach_the_observation_encoder():
     network = QNetwork(CONFIG, OBSERVATION)
     network(observations(3)).sum().backward()
-    assert network.observation.rgb.backbone[0].weight.grad.abs().sum() > 0
+    assert network.observation.rgbd.backbone[0].weight.grad.abs().sum() > 0
     assert network.embed_timestep.weight.grad.abs().sum() > 0
 
 

@@ -32,13 +32,18 @@ SCORE = 4
 class ImageEncoderConfig:
     """One image encoder: the small CPU-friendly ``"cnn"`` or any timm model name.
 
-    ``channels`` are the widths of the CNN's stride-2 blocks (ignored by timm backbones).
+    ``channels`` are the widths of the CNN's conv blocks (ignored by timm backbones): the first
+    block downsamples by ``stem_stride`` (a ``stem_stride`` x ``stem_stride`` patch conv for
+    strides above 2, a 3x3 conv below), each later one by 2. The stride-4 stem is the fast
+    default; ``stem_stride: 2, channels: [32, 64, 64, 128]`` is the original encoder, four times
+    the convolution work at 64 px.
     ``pretrained`` loads timm's weights from the local cache only; ``weights`` loads a local
     state dict (``.pth``/``.safetensors``) into the timm backbone.
     """
 
     backbone: str = CNN
-    channels: tuple[int, ...] = (32, 64, 64, 128)
+    channels: tuple[int, ...] = (32, 64, 128)
+    stem_stride: int = 4
     image_size: int = 64
     features: int = 128
     pretrained: bool = False
@@ -52,11 +57,19 @@ class ImageEncoderConfig:
             raise ValueError(f"channels={self.channels} must be a non-empty tuple of positive ints")
         if self.features < 1:
             raise ValueError(f"features={self.features} must be positive")
+        if self.stem_stride < 1:
+            raise ValueError(f"stem_stride={self.stem_stride} must be >= 1 (2 halves the view)")
         if self.backbone == CNN:
             if self.pretrained or self.weights is not None:
                 raise ValueError(
                     "pretrained/weights apply to timm backbones only: the 'cnn' backbone trains "
                     "from scratch (set pretrained: false, weights: null)"
+                )
+            if self.cnn_output_size() < 1:
+                raise ValueError(
+                    f"channels={self.channels} with stem_stride={self.stem_stride} shrink a "
+                    f"{self.image_size} px view to nothing: use fewer blocks, a smaller "
+                    "stem_stride or a larger image_size"
                 )
             return
         import timm
@@ -66,6 +79,22 @@ class ImageEncoderConfig:
                 f"unknown image backbone '{self.backbone}': use 'cnn' or a timm model name "
                 "(list them with timm.list_models('*resnet*'))"
             )
+
+    def cnn_blocks(self) -> list[tuple[int, int, int, int]]:
+        """(width, kernel, stride, padding) of each of the CNN's conv blocks."""
+        blocks = []
+        for index, width in enumerate(self.channels):
+            stride = self.stem_stride if index == 0 else 2
+            kernel = max(3, stride)
+            blocks.append((width, kernel, stride, (kernel - stride + 1) // 2))
+        return blocks
+
+    def cnn_output_size(self) -> int:
+        """Height (= width) of the CNN's last feature map."""
+        size = self.image_size
+        for _, kernel, stride, padding in self.cnn_blocks():
+            size = (size + 2 * padding - kernel) // stride + 1
+        return size
 
 
 @dataclass(frozen=True)
@@ -82,13 +111,19 @@ class TargetEncoderConfig:
 
 @dataclass(frozen=True)
 class ObservationConfig:
-    """Which parts of the env observation the policy sees. ``None`` turns a part off."""
+    """Which parts of the env observation the policy sees. ``None`` turns a part off.
+
+    ``fuse_rgbd``: with both views on, one encoder built from ``rgb`` reads the RGB-D stack (4
+    channels; ``depth`` then only switches depth on), half the image work of two encoders.
+    ``false`` gives each view its own encoder (the paper's layout).
+    """
 
     rgb: ImageEncoderConfig | None = field(default_factory=ImageEncoderConfig)
     depth: ImageEncoderConfig | None = field(default_factory=ImageEncoderConfig)
     target: TargetEncoderConfig | None = field(default_factory=TargetEncoderConfig)
     target_class: bool = True
     max_depth: float = 10.0
+    fuse_rgbd: bool = True
 
     def __post_init__(self) -> None:
         if self.rgb is None and self.depth is None and self.target is None:
@@ -98,6 +133,11 @@ class ObservationConfig:
             )
         if self.max_depth <= 0:
             raise ValueError(f"observation.max_depth={self.max_depth} must be positive (metres)")
+
+    @property
+    def fused(self) -> bool:
+        """Whether one encoder reads RGB and depth together."""
+        return self.fuse_rgbd and self.rgb is not None and self.depth is not None
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -210,33 +250,37 @@ def _timm_backbone(config: ImageEncoderConfig, in_chans: int) -> nn.Module:
     return backbone
 
 
-def _cnn(channels: tuple[int, ...], in_chans: int, image_size: int) -> tuple[nn.Module, int]:
-    """Stride-2 conv blocks, flattened so the head keeps where things are in the view."""
+def _cnn(config: ImageEncoderConfig, in_chans: int) -> tuple[nn.Module, int]:
+    """Conv blocks (a ``stem_stride`` stem, then stride 2), flattened so the head keeps where
+    things are in the view."""
     layers: list[nn.Module] = []
-    size = image_size
-    for width in channels:
+    for width, kernel, stride, padding in config.cnn_blocks():
         layers += [
-            nn.Conv2d(in_chans, width, kernel_size=3, stride=2, padding=1),
+            nn.Conv2d(in_chans, width, kernel_size=kernel, stride=stride, padding=padding),
             nn.GroupNorm(math.gcd(width, 8), width),  # per sample: batch composition is irrelevant
             nn.GELU(),
         ]
-        in_chans, size = width, (size + 1) // 2
+        in_chans = width
     layers.append(nn.Flatten())
-    return nn.Sequential(*layers), in_chans * size * size
+    return nn.Sequential(*layers), in_chans * config.cnn_output_size() ** 2
 
 
 class ImageEncoder(nn.Module):
-    """Views (N, C, H, W) with values in [0, 1] -> features (N, config.features).
+    """Views (N, C, H, W) with values in [0, scale[c]] -> features (N, config.features).
 
-    Views are resized to ``image_size`` and normalised with the backbone's mean/std (ImageNet
-    for the CNN), averaged over channels for 1-channel input as timm does.
+    Views are resized to ``image_size``, mapped to [0, 1] and normalised with the backbone's
+    mean/std (ImageNet for the CNN) in one multiply-add; 1-channel input gets the channel
+    averages as timm does, a 4th (depth) channel too. ``scale`` (default 1 per channel) lets
+    raw views in, e.g. 255 for uint8 RGB, so no pass over the pixels is spent on it.
     """
 
-    def __init__(self, config: ImageEncoderConfig, in_chans: int) -> None:
+    def __init__(
+        self, config: ImageEncoderConfig, in_chans: int, scale: Sequence[float] | None = None
+    ) -> None:
         super().__init__()
         self.config = config
         if config.backbone == CNN:
-            self.backbone, width = _cnn(config.channels, in_chans, config.image_size)
+            self.backbone, width = _cnn(config, in_chans)
             mean, std = IMAGENET_MEAN, IMAGENET_STD
         else:
             self.backbone = _timm_backbone(config, in_chans)
@@ -245,19 +289,34 @@ class ImageEncoder(nn.Module):
             mean = self.backbone.pretrained_cfg.get("mean", IMAGENET_MEAN)
             std = self.backbone.pretrained_cfg.get("std", IMAGENET_STD)
         mean_t, std_t = torch.tensor(mean), torch.tensor(std)
-        if in_chans != len(mean):
+        if in_chans < len(mean):
             mean_t, std_t = mean_t.mean().repeat(in_chans), std_t.mean().repeat(in_chans)
-        self.register_buffer("mean", mean_t.view(1, -1, 1, 1), persistent=False)
-        self.register_buffer("std", std_t.view(1, -1, 1, 1), persistent=False)
+        elif in_chans > len(mean):
+            extra = in_chans - len(mean)
+            mean_t = torch.cat([mean_t, mean_t.mean().repeat(extra)])
+            std_t = torch.cat([std_t, std_t.mean().repeat(extra)])
+        range_t = torch.ones(in_chans) if scale is None else torch.tensor(scale, dtype=torch.float)
+        # (x / range - mean) / std = x * gain + offset
+        gain, offset = 1.0 / (range_t * std_t), -mean_t / std_t
+        self.register_buffer("gain", gain.view(1, -1, 1, 1), persistent=False)
+        self.register_buffer("offset", offset.view(1, -1, 1, 1), persistent=False)
         self.head = nn.Sequential(nn.Linear(width, config.features), nn.GELU())
 
     def forward(self, images: Tensor) -> Tensor:
         size = self.config.image_size
+        dtype = compute_dtype(images.device, self.gain.dtype)
         if images.shape[-2:] != (size, size):
+            # Antialiased resizing has no bfloat16 kernel on CPU: resize in float32.
             images = F.interpolate(
-                images, size=(size, size), mode="bilinear", align_corners=False, antialias=True
+                images.to(torch.promote_types(images.dtype, torch.float32)),
+                size=(size, size),
+                mode="bilinear",
+                align_corners=False,
+                antialias=True,
             )
-        return self.head(self.backbone((images - self.mean) / self.std))
+        images = images.to(dtype)
+        normalised = torch.addcmul(self.offset.to(dtype), images, self.gain.to(dtype))
+        return self.head(self.backbone(normalised))
 
 
 class TargetEncoder(nn.Module):
@@ -278,6 +337,13 @@ class TargetEncoder(nn.Module):
         return self.mlp(torch.cat([target, detected], dim=1))
 
 
+def compute_dtype(device: torch.device, default: torch.dtype) -> torch.dtype:
+    """The dtype convolutions run in: autocast's on ``device`` if enabled, else ``default``."""
+    if torch.is_autocast_enabled(device.type):
+        return torch.get_autocast_dtype(device.type)
+    return default
+
+
 def _check(name: str, tensor: Tensor, shape: str, dims: int, uint8: bool) -> None:
     ok_dtype = tensor.dtype == torch.uint8 if uint8 else tensor.is_floating_point()
     if tensor.ndim != dims or not ok_dtype:
@@ -291,16 +357,24 @@ class ObservationEncoder(nn.Module):
     """The enabled observation parts (flattened over batch and time) -> tokens (N, embed_dim).
 
     Reads ``rgb`` (N,3,H,W) uint8, ``depth`` (N,1,H,W) float metres, ``target`` (N,9) float and
-    ``target_class`` (N,) int64, as far as the config enables them.
+    ``target_class`` (N,) int64, as far as the config enables them. With ``config.fused`` one
+    encoder, ``rgbd``, reads both views; else ``rgb`` and ``depth`` each have their own.
     """
 
     def __init__(self, config: ObservationConfig, embed_dim: int) -> None:
         super().__init__()
         self.config = config
-        self.rgb = None if config.rgb is None else ImageEncoder(config.rgb, in_chans=3)
-        self.depth = None if config.depth is None else ImageEncoder(config.depth, in_chans=1)
+        self.rgbd = self.rgb = self.depth = None
+        rgb_scale, depth_scale = (255.0,) * 3, (config.max_depth,)
+        if config.fused:
+            self.rgbd = ImageEncoder(config.rgb, 4, scale=rgb_scale + depth_scale)
+        else:
+            if config.rgb is not None:
+                self.rgb = ImageEncoder(config.rgb, 3, scale=rgb_scale)
+            if config.depth is not None:
+                self.depth = ImageEncoder(config.depth, 1, scale=depth_scale)
         self.target = None if config.target is None else TargetEncoder(config.target)
-        parts = (config.rgb, config.depth, config.target)
+        parts = (config.rgb, None if config.fused else config.depth, config.target)
         width = sum(part.features for part in parts if part is not None)
         self.project = nn.Linear(width, embed_dim)
         self.target_class = None
@@ -316,14 +390,19 @@ class ObservationEncoder(nn.Module):
 
     def forward(self, obs: Mapping[str, Tensor]) -> Tensor:
         check_keys(obs, self.config.keys)
-        features = []
-        if self.rgb is not None:
+        if self.config.rgb is not None:
             _check("rgb", obs["rgb"], "(N,3,H,W)", 4, uint8=True)
-            features.append(self.rgb(obs["rgb"].float() / 255.0))
-        if self.depth is not None:
+        if self.config.depth is not None:
             _check("depth", obs["depth"], "(N,1,H,W)", 4, uint8=False)
-            depth = obs["depth"].float() / self.config.max_depth
-            features.append(self.depth(depth.clamp(0.0, 1.0)))
+        features = []
+        views = (
+            (self.rgbd, (obs.get("rgb"), obs.get("depth"))),
+            (self.rgb, (obs.get("rgb"),)),
+            (self.depth, (obs.get("depth"),)),
+        )
+        for encoder, inputs in views:
+            if encoder is not None:
+                features.append(encoder(self._stack(inputs, encoder.config.image_size)))
         if self.target is not None:
             _check("target", obs["target"], "(N,5)", 2, uint8=False)
             features.append(self.target(obs["target"].float()))
@@ -331,3 +410,24 @@ class ObservationEncoder(nn.Module):
         if self.target_class is not None:
             tokens = tokens + self.target_class(obs["target_class"])
         return self.norm(tokens)
+
+    def _stack(self, views: Sequence[Tensor], size: int) -> Tensor:
+        """Raw views (uint8 RGB, depth in metres) stacked on channels, depth clipped in place.
+
+        One cast-copy per pixel, into the compute dtype (autocast's bf16 if on), or float32
+        for views that the encoder must resize first.
+        """
+        n, _, height, width = views[0].shape
+        dtype = self.project.weight.dtype
+        if (height, width) == (size, size):
+            dtype = compute_dtype(views[0].device, dtype)
+        channels = sum(view.shape[1] for view in views)
+        out = views[0].new_empty((n, channels, height, width), dtype=dtype)
+        first = 0
+        for view in views:
+            part = out[:, first : first + view.shape[1]]
+            part.copy_(view)
+            if view.is_floating_point():  # depth
+                part.clamp_(0.0, self.config.max_depth)
+            first += view.shape[1]
+        return out
