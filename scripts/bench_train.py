@@ -18,9 +18,10 @@ Nature CNN (``PixelEncoderFactory(feature_size=128)``), activeview RGB 3x64x64 p
 repeats. Each ``--variant`` adds an activeview contestant with its own settings, a JSON object
 of ``precision`` (Lightning's trainer.precision), ``observation`` (ObservationConfig fields;
 ``rgb``/``depth`` dicts of ImageEncoderConfig fields), ``channels_last``, ``compile`` and
-``threads``. The last line is ``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s
-of the defaults. d3rlpy lives outside the project's environment (it pins another gymnasium):
-``make bench`` installs it into build/d3rlpy, which ``--d3rlpy-path`` puts on sys.path here only.
+``threads`` (``--threads`` sets every contestant's). The last line is
+``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the defaults. d3rlpy
+lives outside the project's environment (it pins another gymnasium): ``make bench`` installs
+it into build/d3rlpy, which ``--d3rlpy-path`` puts on sys.path here only.
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=10, help="anchor: timed steps each")
     parser.add_argument("--variant", action="append", default=[], metavar="LABEL=JSON")
     parser.add_argument("--d3rlpy-path", default="build/d3rlpy")
+    parser.add_argument("--threads", type=int, help="anchor: intra-op threads of all contestants")
     args, overrides = parser.parse_known_args()
     if (args.config is None) == (args.anchor is None):
         parser.error("give one of --config or --anchor")
@@ -294,24 +296,30 @@ def bench_anchor(args: argparse.Namespace) -> int:
     variants = [("defaults", Variant())] + [parse_variant(text) for text in args.variant]
     contestants = [d3rlpy_contestant(args.d3rlpy_path, rng)]
     contestants += [activeview_contestant(label, v, seed=0) for label, v in variants]
-    default_threads = torch.get_num_threads()
+    default_threads = args.threads or torch.get_num_threads()
     times: list[list[float]] = [[] for _ in contestants]
+    warmup = [0.0 for _ in contestants]  # compile time shows here
     # Warm-up steps are not timed (allocator, oneDNN kernels, compilation); then one step of
     # each contestant per round, so load swings on a shared machine hit all of them alike.
     for round_index in range(args.warmup + args.repeats):
-        for contestant, seconds in zip(contestants, times, strict=True):
+        for index, contestant in enumerate(contestants):
             torch.set_num_threads(contestant.threads or default_threads)
             started = time.perf_counter()
             contestant.step()
             if round_index >= args.warmup:
-                seconds.append(time.perf_counter() - started)
+                times[index].append(time.perf_counter() - started)
+            else:
+                warmup[index] += time.perf_counter() - started
     torch.set_num_threads(default_threads)
     print(
         f"anchor: batch {ANCHOR_BATCH} x context {ANCHOR_CONTEXT}, {ANCHOR_SIZE} px, "
         f"{args.repeats} interleaved repeats, {default_threads} threads"
     )
-    for contestant, seconds in zip(contestants, times, strict=True):
-        print(f"{contestant.name}: {contestant.parameters / 1e6:.2f} M parameters")
+    for contestant, seconds, warm in zip(contestants, times, warmup, strict=True):
+        print(
+            f"{contestant.name}: {contestant.parameters / 1e6:.2f} M parameters, "
+            f"{args.warmup} warm-up steps {warm:.1f} s"
+        )
         print(f"  {rates(seconds)}")
     reference = np.median(ANCHOR_BATCH / np.array(times[0]))
     ratios = [np.median(ANCHOR_BATCH / np.array(s)) / reference for s in times[1:]]

@@ -17,8 +17,10 @@ model:
     entropy_weight: 0.1
     online_entropy_weight: 0.1
     observation:
-      rgb: {image_size: 32, channels: [16, 32, 64]}
-      depth: {image_size: 32, channels: [16, 32, 64]}
+      # 32 px views: a stride-2 stem gives the 16x16 first map that the default stride-4 stem
+      # gives at 64 px. One encoder reads the RGB-D stack (fuse_rgbd, the default).
+      rgb: {image_size: 32, channels: [16, 32, 64], stem_stride: 2}
+      depth: {image_size: 32, channels: [16, 32, 64], stem_stride: 2}
 data:
   dataset: data/quickstart
   behaviour: expert
@@ -36,6 +38,7 @@ online:
   temperature: 1.0
 trainer:
   gradient_clip_val: 1.0       # global gradient norm (the DT recipe)
+  precision: bf16-mixed        # bf16 autocast (CPU: AMX/AVX512-BF16; GPU); 32-true for fp32
   max_epochs: 42
 evaluation:
   split: test

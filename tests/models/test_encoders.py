@@ -171,6 +171,20 @@ def test_fused_rgbd_is_one_encoder_that_sees_both_views() -> None:
     assert count(fused.rgbd) < count(separate.rgb) + count(separate.depth)
 
 
+@pytest.mark.parametrize("hw", [(16, 16), (24, 20)])
+def test_bf16_autocast_gives_the_float32_tokens_closely(hw: tuple[int, int]) -> None:
+    # (24, 20) views are resized first, which CPU kernels do in float32 only.
+    torch.manual_seed(0)
+    encoder = ObservationEncoder(tiny_observation(), EMBED).eval()
+    obs = observations(4, hw=hw)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        low = encoder(obs)
+    full = encoder(obs)
+    assert full.dtype == torch.float32
+    torch.testing.assert_close(low.float(), full, atol=0.1, rtol=0.05)
+    assert not torch.allclose(full, encoder(observations(4, seed=1, hw=hw)), atol=0.1)
+
+
 def test_fusion_needs_both_views() -> None:
     only_rgb = replace(tiny_observation(depth=False), fuse_rgbd=True)
     encoder = ObservationEncoder(only_rgb, EMBED)

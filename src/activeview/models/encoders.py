@@ -34,15 +34,15 @@ class ImageEncoderConfig:
 
     ``channels`` are the widths of the CNN's conv blocks (ignored by timm backbones): the first
     block downsamples by ``stem_stride`` (a ``stem_stride`` x ``stem_stride`` patch conv for
-    strides above 2, a 3x3 conv below), each later one by 2. The stride-4 stem is the fast
-    default; ``stem_stride: 2, channels: [32, 64, 64, 128]`` is the original encoder, four times
-    the convolution work at 64 px.
+    strides above 2, a 3x3 conv below), each later one by 2. The stride-4 stem and narrow
+    blocks are the fast default (scripts/bench_train.py --anchor d3rlpy); ``stem_stride: 2,
+    channels: [32, 64, 64, 128]`` is the original encoder, 20x the convolution work at 64 px.
     ``pretrained`` loads timm's weights from the local cache only; ``weights`` loads a local
     state dict (``.pth``/``.safetensors``) into the timm backbone.
     """
 
     backbone: str = CNN
-    channels: tuple[int, ...] = (32, 64, 128)
+    channels: tuple[int, ...] = (16, 32, 64)
     stem_stride: int = 4
     image_size: int = 64
     features: int = 128

@@ -110,10 +110,7 @@ class DecisionTransformerModule(PolicyModule):
 
     def configure_optimizers(self) -> dict[str, Any]:
         groups = self.model.configure_param_groups(self.hparams.weight_decay)
-        # fused: one kernel over all parameters instead of a Python loop (2x on CPU, measured)
-        optimizer = torch.optim.AdamW(
-            groups, lr=self.hparams.learning_rate, betas=(0.9, 0.95), fused=True
-        )
+        optimizer = torch.optim.AdamW(groups, lr=self.hparams.learning_rate, betas=(0.9, 0.95))
         schedule = torch.optim.lr_scheduler.LambdaLR(
             optimizer, partial(warmup_fraction, warmup_steps=self.hparams.warmup_steps)
         )
