@@ -14,7 +14,6 @@ data:
 online: null
 trainer:
   gradient_clip_val: 1.0       # global gradient norm (the DT recipe)
-  precision: bf16-mixed        # bf16 autocast (CPU: AMX/AVX512-BF16; GPU); 32-true for fp32
   max_epochs: 15
 evaluation:
   split: test

@@ -19,7 +19,6 @@ online:
   max_episodes: 1000
 trainer:
   gradient_clip_val: 1.0       # global gradient norm (the DT recipe)
-  precision: bf16-mixed        # bf16 autocast (CPU: AMX/AVX512-BF16; GPU); 32-true for fp32
   max_epochs: 115
 evaluation:
   split: test

@@ -38,7 +38,6 @@ online:
   temperature: 1.0
 trainer:
   gradient_clip_val: 1.0       # global gradient norm (the DT recipe)
-  precision: bf16-mixed        # bf16 autocast (CPU: AMX/AVX512-BF16; GPU); 32-true for fp32
   max_epochs: 42
 evaluation:
   split: test
