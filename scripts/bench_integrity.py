@@ -16,8 +16,9 @@ from pathlib import Path
 
 from activeview.data import load_bank, loader
 from activeview.data.inspect import verify_dataset
-from activeview.data.storage import file_sha256, plan_path, read_manifest, read_plan
+from activeview.data.storage import plan_path, read_manifest, read_plan
 from activeview.data.validate import plan_problems
+from activeview.utils.hashing import file_sha256
 
 
 def best_of(repeats: int, run: Callable[[], object]) -> float:

@@ -38,9 +38,9 @@ from pathlib import Path
 import lightning as L
 import numpy as np
 import torch
-from activeview.training.dt_module import DecisionTransformerModule
 from lightning.pytorch.plugins.precision import MixedPrecision, Precision
 
+from activeview.algorithms.dt import DecisionTransformerModule
 from activeview.cli.fit import ActiveViewCLI
 from activeview.envs import BatchedEnv
 from activeview.evaluation.rollout import rollout
