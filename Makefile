@@ -32,7 +32,8 @@ lint: $(STAMP)
 setup: $(STAMP)
 
 bench: $(STAMP) $(D3RLPY_STAMP)
-	$(BIN)/python scripts/bench_train.py --anchor d3rlpy --d3rlpy-path $(D3RLPY)
+	$(BIN)/python scripts/bench_train.py --anchor d3rlpy --d3rlpy-path $(D3RLPY) \
+		--variant fast-encoders --variant fast-encoders-bf16
 
 $(D3RLPY_STAMP): Makefile | $(STAMP)
 	rm -rf $(D3RLPY)

@@ -15,10 +15,11 @@ training step of activeview's DecisionTransformer (its defaults) at the same sha
 context 10, embedding 128, 3 layers, 4 heads; d3rlpy reads a 4x64x64 uint8 view through its
 Nature CNN (``PixelEncoderFactory(feature_size=128)``), activeview RGB 3x64x64 plus depth
 1x64x64. Both train on one fixed batch (no data loading), in one process, in interleaved
-repeats. Each ``--variant`` adds an activeview contestant with its own settings, a JSON object
-of ``precision`` (Lightning's trainer.precision), ``observation`` (ObservationConfig fields;
-``rgb``/``depth`` dicts of ImageEncoderConfig fields), ``channels_last``, ``compile`` and
-``threads`` (``--threads`` sets every contestant's). The last line is
+repeats. Each ``--variant`` adds an activeview contestant with its own settings: a name of
+``NAMED_VARIANTS`` or LABEL=JSON, a JSON object of ``precision`` (Lightning's
+trainer.precision), ``observation`` (ObservationConfig fields; ``rgb``/``depth`` dicts of
+ImageEncoderConfig fields), ``channels_last``, ``compile`` and ``threads`` (``--threads`` sets
+every contestant's). The last line is
 ``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the defaults. d3rlpy
 lives outside the project's environment (it pins another gymnasium): ``make bench`` installs
 it into build/d3rlpy, which ``--d3rlpy-path`` puts on sys.path here only.
@@ -171,9 +172,25 @@ class Variant:
     threads: int | None = None
 
 
+FAST_ENCODER = {"stem_stride": 4, "channels": [16, 32, 64]}
+# Variants by name (``--variant fast-encoders``): the encoder speed options of the README.
+NAMED_VARIANTS = {
+    "fast-encoders": {
+        "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER}
+    },
+    "fast-encoders-bf16": {
+        "precision": "bf16-mixed",
+        "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER},
+    },
+}
+
+
 def parse_variant(text: str) -> tuple[str, Variant]:
     label, _, spec = text.partition("=")
-    settings = json.loads(spec or "{}")
+    settings = json.loads(spec) if spec else dict(NAMED_VARIANTS.get(label, {}))
+    if not spec and label not in NAMED_VARIANTS:
+        names = ", ".join(NAMED_VARIANTS)
+        raise SystemExit(f"--variant {label}: use LABEL=JSON or one of {names}")
     unknown = set(settings) - {field.name for field in fields(Variant)}
     if unknown:
         raise SystemExit(f"--variant {label}: unknown settings {sorted(unknown)}")
