@@ -15,3 +15,5 @@ gymnasium.register(
     entry_point="activeview.envs.active_detection:ActiveObjectDetectionEnv",
     vector_entry_point="activeview.envs.vector:ActiveObjectDetectionVectorEnv",
 )
+
+__all__ = ["ENV_ID", "__version__"]
