@@ -17,6 +17,7 @@ Only training, study and CLI code import this module: models know nothing of MLf
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import os
 import subprocess
@@ -38,11 +39,18 @@ from mlflow.exceptions import MlflowException
 from mlflow.protos.databricks_pb2 import RESOURCE_ALREADY_EXISTS, ErrorCode
 from mlflow.tracking import MlflowClient
 from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH, MAX_PARAMS_TAGS_PER_BATCH
+from sqlalchemy.exc import SQLAlchemyError
 
 from activeview.utils.errors import ConfigError, UserError
 from activeview.world.catalog import CATEGORIES
 
 EMBEDDED_DB = "mlflow.db"
+LOCK_SUFFIX = ".lock"  # mlflow.db.lock beside the database serialises creating its schema
+# Stores MLflow's client opens: SQLAlchemy databases (a driver may follow, postgresql+psycopg2),
+# tracking servers, file stores (only with MLFLOW_ALLOW_FILE_STORE=true) and Databricks.
+SUPPORTED_SCHEMES = (
+    "sqlite", "postgresql", "mysql", "mssql", "http", "https", "file", "databricks"
+)
 ARTIFACTS_DIR = "artifacts"
 # The REST call MLflow's client itself makes first; GET works on every MLflow server version.
 PROBE_PATH = "/api/2.0/mlflow/experiments/search"
@@ -107,7 +115,7 @@ def resolve_tracking_uri(config: TrackingConfig) -> tuple[str, str | None]:
 
 def check_reachable(uri: str, timeout_s: float) -> None:
     """Fail fast, with the fix, when runs could not be logged to ``uri``."""
-    scheme = urlparse(uri).scheme
+    scheme = check_scheme(uri)
     if scheme in ("http", "https"):
         _probe_server(uri, timeout_s)
         return
@@ -116,6 +124,69 @@ def check_reachable(uri: str, timeout_s: float) -> None:
         _check_writable(database.parent, uri)
     elif scheme in ("", "file"):
         _check_writable(_nearest_existing(_file_store_path(uri)), uri)
+
+
+def check_scheme(uri: str) -> str:
+    """The scheme of ``uri`` ("" for a plain path), refused unless MLflow can open it."""
+    scheme = urlparse(uri).scheme
+    if scheme.split("+", 1)[0] not in ("", *SUPPORTED_SCHEMES):
+        raise TrackingError(
+            f"tracking uri {uri} has the unsupported scheme {scheme!r}: use one of "
+            f"{', '.join(f'{name}://' for name in SUPPORTED_SCHEMES)}, or unset it for mlruns/"
+        )
+    return scheme
+
+
+def open_client(uri: str) -> MlflowClient:
+    """A client of ``uri``; an embedded store's schema is created or migrated under its lock.
+
+    MLflow creates and migrates a SQLite schema on the first client of a process, and two
+    processes doing it at once break the store for good ("_alembic_tmp_... already exists").
+    Later clients in the process reuse the store MLflow caches per uri, so one locked first use
+    per process is enough.
+    """
+    database = _sqlite_path(uri)
+    with tracking_errors(uri):
+        if database is None:
+            return MlflowClient(uri)
+        with store_lock(database):
+            return MlflowClient(uri)
+
+
+@contextmanager
+def store_lock(database: Path) -> Iterator[None]:
+    """Hold the exclusive lock of the SQLite store ``database`` (``<database>.lock``).
+
+    ``flock`` is released by the kernel when its holder dies, so a killed run never leaves the
+    store locked.
+    """
+    lock = database.with_name(database.name + LOCK_SUFFIX)
+    try:
+        handle = lock.open("a")
+    except OSError as error:
+        raise TrackingError(
+            f"cannot open the lock {lock} of the tracking store ({error.strerror}): "
+            "set tracking.root to a writable folder"
+        ) from None
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+@contextmanager
+def tracking_errors(uri: str) -> Iterator[None]:
+    """MLflow's and SQLAlchemy's errors as one-line TrackingErrors naming the store."""
+    try:
+        yield
+    except (MlflowException, SQLAlchemyError) as error:
+        first = str(getattr(error, "message", error)).strip().splitlines() or [type(error).__name__]
+        raise TrackingError(
+            f"tracking store {uri} failed: {first[0]} (check the store; a broken embedded store "
+            "can be moved aside and a new one made)"
+        ) from None
 
 
 def _sqlite_path(uri: str) -> Path | None:
@@ -205,7 +276,7 @@ def make_logger(
     """
     uri, artifact_location = resolve_tracking_uri(config)
     check_reachable(uri, config.timeout_s)
-    ensure_experiment(MlflowClient(uri), config.experiment, artifact_location)
+    ensure_experiment(open_client(uri), config.experiment, artifact_location)
     return MLFlowLogger(
         experiment_name=config.experiment,
         run_name=config.run_name,
@@ -220,15 +291,16 @@ def make_logger(
 def ensure_experiment(client: MlflowClient, name: str, artifact_location: str | None) -> str:
     """The id of experiment ``name``, created unless it exists; runs started together may race
     to create it, and all of them then join the one that won."""
-    found = client.get_experiment_by_name(name)
-    if found is not None:
-        return found.experiment_id
-    try:
-        return client.create_experiment(name, artifact_location=artifact_location)
-    except MlflowException as error:
-        if error.error_code != ErrorCode.Name(RESOURCE_ALREADY_EXISTS):
-            raise
-    return client.get_experiment_by_name(name).experiment_id
+    with tracking_errors(client.tracking_uri):
+        found = client.get_experiment_by_name(name)
+        if found is not None:
+            return found.experiment_id
+        try:
+            return client.create_experiment(name, artifact_location=artifact_location)
+        except MlflowException as error:
+            if error.error_code != ErrorCode.Name(RESOURCE_ALREADY_EXISTS):
+                raise
+        return client.get_experiment_by_name(name).experiment_id
 
 
 def run_tags(
@@ -318,8 +390,9 @@ def log_params(target: RunHandle, params: Mapping[str, str]) -> None:
     """
     client, run_id = _client_and_run(target)
     items = [Param(key, str(value)) for key, value in params.items()]
-    for start in range(0, len(items), MAX_PARAMS_TAGS_PER_BATCH):
-        client.log_batch(run_id, params=items[start : start + MAX_PARAMS_TAGS_PER_BATCH])
+    with tracking_errors(client.tracking_uri):
+        for start in range(0, len(items), MAX_PARAMS_TAGS_PER_BATCH):
+            client.log_batch(run_id, params=items[start : start + MAX_PARAMS_TAGS_PER_BATCH])
 
 
 # --- Artifacts ----------------------------------------------------------------------------------
@@ -338,7 +411,8 @@ def log_text(target: RunHandle, text: str, artifact_path: str) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         local = Path(tmp) / name
         local.write_text(text)
-        client.log_artifact(run_id, str(local), directory)
+        with tracking_errors(client.tracking_uri):
+            client.log_artifact(run_id, str(local), directory)
 
 
 def log_plot(target: RunHandle, draw: Callable[[Path], Path], artifact_path: str) -> None:
@@ -367,7 +441,8 @@ def log_file(target: RunHandle, path: str | Path, artifact_dir: str | None = Non
     if not path.is_file():
         raise FileNotFoundError(f"cannot log {path} as an artifact: it is not a file")
     client, run_id = _client_and_run(target)
-    client.log_artifact(run_id, str(path), artifact_dir)
+    with tracking_errors(client.tracking_uri):
+        client.log_artifact(run_id, str(path), artifact_dir)
 
 
 def _client_and_run(target: RunHandle) -> tuple[MlflowClient, str]:
@@ -411,35 +486,39 @@ def find_runs(
     Only finished runs unless ``finished_only`` is False; each record has its status.
     """
     client = _reader(uri, timeout_s)
-    found = client.get_experiment_by_name(experiment)
-    if found is None:
-        raise TrackingError(
-            f"no experiment {experiment!r} in {uri}: log a run to it first, or check the name"
-        )
-    clauses = [filter_string, "attributes.status = 'FINISHED'" if finished_only else ""]
-    query = " AND ".join(clause for clause in clauses if clause)
-    runs: list[Run] = []
-    token = None
-    while True:
-        page = client.search_runs(
-            [found.experiment_id], query, order_by=["attributes.start_time ASC"], page_token=token
-        )
-        runs.extend(page)
-        token = page.token
-        if not token:
-            break
-    keys = tuple(metric_keys)
-    return [_record(client, run, keys) for run in runs]
+    with tracking_errors(uri):
+        found = client.get_experiment_by_name(experiment)
+        if found is None:
+            raise TrackingError(
+                f"no experiment {experiment!r} in {uri}: log a run to it first, or check the name"
+            )
+        clauses = [filter_string, "attributes.status = 'FINISHED'" if finished_only else ""]
+        query = " AND ".join(clause for clause in clauses if clause)
+        runs: list[Run] = []
+        token = None
+        while True:
+            page = client.search_runs(
+                [found.experiment_id],
+                query,
+                order_by=["attributes.start_time ASC"],
+                page_token=token,
+            )
+            runs.extend(page)
+            token = page.token
+            if not token:
+                break
+        keys = tuple(metric_keys)
+        return [_record(client, run, keys) for run in runs]
 
 
 def _reader(uri: str, timeout_s: float) -> MlflowClient:
-    if urlparse(uri).scheme in ("http", "https"):
+    if check_scheme(uri) in ("http", "https"):
         _probe_server(uri, timeout_s)
     database = _sqlite_path(uri)
     if database is not None and not database.is_file():
         # MlflowClient would silently create an empty store there.
         raise TrackingError(f"no MLflow store at {database}: check the tracking uri {uri}")
-    return MlflowClient(uri)
+    return open_client(uri)
 
 
 def _record(client: MlflowClient, run: Run, metric_keys: tuple[str, ...]) -> RunRecord:

@@ -46,6 +46,7 @@ from activeview.tracking import (
     ensure_experiment,
     find_runs,
     log_json,
+    open_client,
     resolve_tracking_uri,
     run_tags,
 )
@@ -84,7 +85,7 @@ def open_store(preset: Preset) -> Store:
     config = TrackingConfig(root=str(root), experiment=preset.experiment)
     uri, artifact_location = resolve_tracking_uri(config)
     check_reachable(uri, config.timeout_s)
-    experiment_id = ensure_experiment(MlflowClient(uri), preset.experiment, artifact_location)
+    experiment_id = ensure_experiment(open_client(uri), preset.experiment, artifact_location)
     return Store(uri, preset.experiment, experiment_id, root)
 
 
