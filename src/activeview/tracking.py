@@ -33,11 +33,16 @@ from urllib.parse import urlparse
 from urllib.request import url2pathname
 
 import mlflow
+import mlflow.pytorch
 from lightning.pytorch.loggers import MLFlowLogger
-from mlflow.entities import Param, Run
+from mlflow.data.dataset_source_registry import resolve_dataset_source
+from mlflow.data.meta_dataset import MetaDataset
+from mlflow.entities import DatasetInput, InputTag, Param, Run
 from mlflow.exceptions import MlflowException
+from mlflow.models import infer_signature
 from mlflow.protos.databricks_pb2 import RESOURCE_ALREADY_EXISTS, ErrorCode
 from mlflow.tracking import MlflowClient
+from mlflow.utils.mlflow_tags import MLFLOW_DATASET_CONTEXT
 from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH, MAX_PARAMS_TAGS_PER_BATCH
 from sqlalchemy.exc import SQLAlchemyError
 
@@ -52,6 +57,9 @@ SUPPORTED_SCHEMES = (
     "sqlite", "postgresql", "mysql", "mssql", "http", "https", "file", "databricks"
 )
 ARTIFACTS_DIR = "artifacts"
+# The MLflow UI opens an experiment by its kind; without it, on the GenAI tracing page.
+EXPERIMENT_KIND = {"mlflow.experimentKind": "custom_model_development"}
+FULL_OBSERVATION = "rgb+depth+target+class"  # left out of run names: the paper's default
 # The REST call MLflow's client itself makes first; GET works on every MLflow server version.
 PROBE_PATH = "/api/2.0/mlflow/experiments/search"
 _PACKAGE_DIR = Path(__file__).resolve().parent
@@ -71,8 +79,10 @@ class TrackingConfig:
     uri: str | None = None  # None: $MLFLOW_TRACKING_URI, else the SQLite store under root
     root: str = "mlruns"  # the embedded store's folder
     experiment: str = "activeview"
-    run_name: str | None = None  # None: MLflow makes one up
+    run_name: str | None = None  # None: what the run is, e.g. dt-online-expert/kitchen/seed0
     timeout_s: float = 5.0  # how long a tracking server may take to answer the probe
+    tags: dict[str, str] = dataclasses.field(default_factory=dict)  # extra run tags (study, ...)
+    log_model: bool = True  # log the trained network as an MLflow model (``model/``)
 
 
 @dataclass(frozen=True)
@@ -184,8 +194,8 @@ def tracking_errors(uri: str) -> Iterator[None]:
     except (MlflowException, SQLAlchemyError) as error:
         first = str(getattr(error, "message", error)).strip().splitlines() or [type(error).__name__]
         raise TrackingError(
-            f"tracking store {uri} failed: {first[0]} (check the store; a broken embedded store "
-            "can be moved aside and a new one made)"
+            f"tracking store {uri} failed: {first[0]} (check the uri; an embedded store that "
+            "stays broken can be moved aside for a new one)"
         ) from None
 
 
@@ -279,9 +289,9 @@ def make_logger(
     ensure_experiment(open_client(uri), config.experiment, artifact_location)
     return MLFlowLogger(
         experiment_name=config.experiment,
-        run_name=config.run_name,
+        run_name=config.run_name or default_run_name(tags),
         tracking_uri=uri,
-        tags=dict(tags),
+        tags={**tags, **config.tags},
         log_model=False,
         artifact_location=artifact_location,
         run_id=run_id,
@@ -293,14 +303,19 @@ def ensure_experiment(client: MlflowClient, name: str, artifact_location: str | 
     to create it, and all of them then join the one that won."""
     with tracking_errors(client.tracking_uri):
         found = client.get_experiment_by_name(name)
-        if found is not None:
-            return found.experiment_id
-        try:
-            return client.create_experiment(name, artifact_location=artifact_location)
-        except MlflowException as error:
-            if error.error_code != ErrorCode.Name(RESOURCE_ALREADY_EXISTS):
-                raise
-        return client.get_experiment_by_name(name).experiment_id
+        if found is None:
+            try:
+                return client.create_experiment(
+                    name, artifact_location=artifact_location, tags=EXPERIMENT_KIND
+                )
+            except MlflowException as error:
+                if error.error_code != ErrorCode.Name(RESOURCE_ALREADY_EXISTS):
+                    raise
+            found = client.get_experiment_by_name(name)
+        for key, value in EXPERIMENT_KIND.items():  # experiments made before the tag was set
+            if found.tags.get(key) != value:
+                client.set_experiment_tag(found.experiment_id, key, value)
+        return found.experiment_id
 
 
 def run_tags(
@@ -316,6 +331,35 @@ def run_tags(
         "git_commit": commit,
         "git_dirty": dirty,
     }
+
+
+def default_run_name(tags: Mapping[str, str]) -> str | None:
+    """What the run is, from its tags: ``method/category/seed<n>``, plus the observation tag
+    unless it is the full one (None without a method tag: MLflow then makes a name up)."""
+    if "method" not in tags:
+        return None
+    name = f"{tags['method']}/{tags.get('category', 'all')}/seed{tags.get('seed', '0')}"
+    observation = tags.get("observation", FULL_OBSERVATION)
+    return name if observation == FULL_OBSERVATION else f"{name}/{observation}"
+
+
+def dataset_tags(manifest: Mapping[str, Any]) -> dict[str, str]:
+    """The tags that say which world and detector a dataset (its manifest) was built from."""
+    return {
+        "world_hash": str(manifest["world_hash"]),
+        "detector_checksum": str(manifest["detector_checksum"]),
+    }
+
+
+def log_dataset(target: RunHandle, dataset: Path, manifest: Mapping[str, Any]) -> None:
+    """Record ``dataset`` as the run's input (MLflow's Dataset column): digest = world hash."""
+    source = resolve_dataset_source(str(Path(dataset).resolve()))
+    record = MetaDataset(source, name=Path(dataset).name, digest=str(manifest["world_hash"]))
+    client, run_id = _client_and_run(target)
+    # The entity mlflow.log_input itself logs; the client call needs no active fluent run.
+    context = InputTag(key=MLFLOW_DATASET_CONTEXT, value="training")
+    with tracking_errors(client.tracking_uri):
+        client.log_inputs(run_id, [DatasetInput(record._to_mlflow_entity(), tags=[context])])
 
 
 def category_tag(categories: Sequence[str] | None) -> str:
@@ -443,6 +487,37 @@ def log_file(target: RunHandle, path: str | Path, artifact_dir: str | None = Non
     client, run_id = _client_and_run(target)
     with tracking_errors(client.tracking_uri):
         client.log_artifact(run_id, str(path), artifact_dir)
+
+
+def log_pytorch_model(
+    target: RunHandle, network: Any, inputs: Mapping[str, Any], output: Any, name: str = "model"
+) -> None:
+    """Log ``network`` (a torch module) as the run's MLflow model ``name``, its signature
+    inferred from example ``inputs`` (numpy arrays by key) and their ``output``."""
+    client, run_id = _client_and_run(target)
+    signature = infer_signature(dict(inputs), output)
+    with tracking_errors(client.tracking_uri), _active_run(client, run_id):
+        # Pickled: MLflow's traced "pt2" format takes tensors, not the dict a DT batch is.
+        mlflow.pytorch.log_model(
+            network, name=name, signature=signature, serialization_format="pickle"
+        )
+
+
+@contextmanager
+def _active_run(client: MlflowClient, run_id: str) -> Iterator[None]:
+    """Make ``run_id`` MLflow's active run (the model API has only the fluent form) on the
+    client's store, leaving its status as it was (Lightning's logger sets it)."""
+    before = os.environ.get("MLFLOW_TRACKING_URI")
+    status = client.get_run(run_id).info.status
+    mlflow.set_tracking_uri(client.tracking_uri)
+    try:
+        mlflow.start_run(run_id=run_id)
+        try:
+            yield
+        finally:
+            mlflow.end_run(status=status)
+    finally:
+        mlflow.set_tracking_uri(before)
 
 
 def _client_and_run(target: RunHandle) -> tuple[MlflowClient, str]:

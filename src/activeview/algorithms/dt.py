@@ -13,8 +13,9 @@ from typing import Any
 
 import torch
 import torch.nn.functional as F
+from torch import nn
 
-from activeview.models.decision_transformer import DecisionTransformer, DTConfig
+from activeview.models.decision_transformer import STEP_KEYS, DecisionTransformer, DTConfig
 from activeview.models.encoders import ObservationConfig
 from activeview.policies.decision_transformer import DecisionTransformerPolicy
 from activeview.training.policy_module import PolicyModule, TrainingDivergedError
@@ -81,6 +82,9 @@ class DecisionTransformerModule(PolicyModule):
 
     def policy(self, temperature: float = 0.0) -> DecisionTransformerPolicy:
         return DecisionTransformerPolicy(self.model, self.hparams.target_return, temperature)
+
+    def exported_network(self) -> tuple[nn.Module, tuple[str, ...]]:
+        return self.model, (*STEP_KEYS, *self.observation_keys, "mask")
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_index: int) -> torch.Tensor:
         logits = self.model(batch)

@@ -24,7 +24,9 @@ from activeview.cli.arguments import config_error, nest_null_overrides
 from activeview.data.storage import read_manifest
 from activeview.tracking import (
     TrackingConfig,
+    dataset_tags,
     flatten_params,
+    log_dataset,
     log_params,
     log_text,
     make_logger,
@@ -76,8 +78,8 @@ class ActiveViewCLI(LightningCLI):
         if config.online is not None:
             config.online.check_max_epochs(trainer_config.get("max_epochs"))
         # A missing dataset fails here, before a tracking run is created for it.
-        world_hash = read_manifest(Path(self.datamodule.dataset))["world_hash"]
-        resume = resume_meta(config.ckpt_path, self.model, world_hash)
+        manifest = read_manifest(Path(self.datamodule.dataset))
+        resume = resume_meta(config.ckpt_path, self.model, manifest["world_hash"])
         callbacks = [*(trainer_config.get("callbacks") or []), *self._online_callbacks()]
         if trainer_config.get("fast_dev_run"):
             # A smoke test: Lightning turns logging and checkpointing off, so record no run.
@@ -89,7 +91,8 @@ class ActiveViewCLI(LightningCLI):
                 categories=list(self.datamodule.categories or []),
                 observation=self.model.observation_name,
                 seed=int(config.seed_everything),
-            ),
+            )
+            | dataset_tags(manifest),
             run_id=resume.get("run_id"),
         )
         # Only rank 0 has an MLflow run; ModelCheckpoint broadcasts rank 0's dirpath at setup.
@@ -145,4 +148,13 @@ def fit(args: list[str]) -> FitResult | None:
         if cli.config.ckpt_path is None:  # a resumed run already has its params and config
             log_params(trainer.logger, flatten_params(cli.config.as_dict()))
             log_text(trainer.logger, cli.parser.dump(cli.config, skip_none=False), "config.yaml")
-        return run_fit(trainer, cli.model, cli.datamodule, config.evaluation, config.ckpt_path)
+            dataset = Path(cli.datamodule.dataset)
+            log_dataset(trainer.logger, dataset, read_manifest(dataset))
+        return run_fit(
+            trainer,
+            cli.model,
+            cli.datamodule,
+            config.evaluation,
+            config.ckpt_path,
+            log_model=config.tracking.log_model,
+        )

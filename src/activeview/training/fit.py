@@ -23,7 +23,7 @@ from activeview.evaluation.evaluate import format_table
 from activeview.evaluation.figures import plot_episode, plot_reward_histograms
 from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.rollout import rollout
-from activeview.tracking import log_file, log_json, log_plot
+from activeview.tracking import log_file, log_json, log_plot, log_pytorch_model
 from activeview.training.checkpoints import BEST_CHECKPOINT, LAST_CHECKPOINT, load_module
 from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.online import OFFLINE_CHECKPOINT
@@ -76,8 +76,10 @@ def run_fit(
     datamodule: TrajectoryDataModule,
     evaluation: EvaluationConfig | None,
     ckpt_path: str | None = None,
+    log_model: bool = True,
 ) -> FitResult | None:
-    """Train (resuming from ``ckpt_path``), log the checkpoints, evaluate; None off rank 0."""
+    """Train (resuming from ``ckpt_path``), log the checkpoints and (with ``log_model``) the
+    network as an MLflow model, evaluate; None off rank 0."""
     trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path)
     if not trainer.is_global_zero:
         return None
@@ -90,6 +92,8 @@ def run_fit(
     offline = offline if offline.is_file() else None
     if not best.is_file():  # no validation ran (e.g. trainer.limit_val_batches 0)
         best = directory / LAST_CHECKPOINT
+    if log_model:
+        log_network(logger, load_module(best, datamodule.world_hash), datamodule)
     report = offline_report = None
     if evaluation is not None:
         # With views always: the trajectory strip shows them, whatever the policy reads.
@@ -102,6 +106,24 @@ def run_fit(
             )
             print(format_table(offline_report))
     return FitResult(logger.run_id, best, offline, report, offline_report)
+
+
+def log_network(
+    logger: MLFlowLogger, module: PolicyModule, datamodule: TrajectoryDataModule
+) -> None:
+    """Log ``module``'s network as the MLflow model ``model`` of the run, its signature
+    inferred from two windows of the training batches (``mlflow.pytorch.load_model`` reads it)."""
+    exported = module.exported_network()
+    if exported is None:
+        return
+    network, keys = exported
+    batch = next(iter(datamodule.train_dataloader()))
+    example = {key: batch[key][:2] for key in keys if key in batch}
+    network.eval()
+    with torch.no_grad():
+        output = network(example)
+    inputs = {key: value.numpy() for key, value in example.items()}
+    log_pytorch_model(logger, network, inputs, output.numpy())
 
 
 def evaluate_and_log(

@@ -14,6 +14,7 @@ from typing import Any
 import lightning as L
 import numpy as np
 import torch
+from torch import nn
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import BatchedEnv
@@ -70,6 +71,11 @@ class PolicyModule(L.LightningModule):
     def policy(self, temperature: float = 0.0) -> Policy:
         """The batched policy: greedy at ``temperature`` 0, exploring above."""
         raise NotImplementedError
+
+    def exported_network(self) -> tuple[nn.Module, tuple[str, ...]] | None:
+        """The network to log as an MLflow model and the batch keys its forward reads
+        (None: this method has none to export)."""
+        return None
 
     def on_train_batch_start(self, batch: Any, batch_index: int) -> None:
         # Dropout and sampling of each step depend on the step only: a resumed run repeats
