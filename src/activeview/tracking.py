@@ -54,7 +54,14 @@ LOCK_SUFFIX = ".lock"  # mlflow.db.lock beside the database serialises creating 
 # Stores MLflow's client opens: SQLAlchemy databases (a driver may follow, postgresql+psycopg2),
 # tracking servers, file stores (only with MLFLOW_ALLOW_FILE_STORE=true) and Databricks.
 SUPPORTED_SCHEMES = (
-    "sqlite", "postgresql", "mysql", "mssql", "http", "https", "file", "databricks"
+    "sqlite",
+    "postgresql",
+    "mysql",
+    "mssql",
+    "http",
+    "https",
+    "file",
+    "databricks",
 )
 ARTIFACTS_DIR = "artifacts"
 # The MLflow UI opens an experiment by its kind; without it, on the GenAI tracing page.

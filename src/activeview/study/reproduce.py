@@ -1,17 +1,21 @@
 """Run a reproduction preset as MLflow runs of one experiment, then read them back for tables.
 
 Every planned run (:func:`activeview.study.presets.plan_runs`) that the experiment does not
-already hold as FINISHED (matched by its method, category, seed and observation tags and its
-dataset) is run: reference policies (Random, Expert, Oracle) in this process, logged like a
-fit (tags, params, ``evaluation/<split>.json``, ``<split>/*`` metrics), and trained methods as
-``activeview fit`` subprocesses, ``workers`` at a time with ``cores // workers`` torch threads
-each. An interrupted reproduction therefore resumes where it stopped. The tables are built from
-what MLflow holds afterwards, so a run that crashed is missing there, with its reason.
+already hold as FINISHED (matched by its method, category, seed and observation tags, the world
+hash of its dataset and the hash of its configuration, never by the dataset's path) is run:
+reference policies (Random, Expert, Oracle) in this process, logged like a fit (tags, params,
+``evaluation/<split>.json``, ``<split>/*`` metrics), and trained methods as ``activeview fit``
+subprocesses, ``workers`` at a time with ``cores // workers`` torch threads each. An interrupted
+reproduction therefore resumes where it stopped. The tables are built from
+what MLflow holds afterwards, so a run that crashed is missing there, with its reason. Every
+run carries the tag ``study`` (``<preset>/<experiment>``), which the MLflow UI can group by.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import hashlib
 import json
 import os
 import subprocess
@@ -28,6 +32,7 @@ from mlflow.entities import Metric, Param
 from mlflow.tracking import MlflowClient
 
 from activeview.data import load_bank
+from activeview.data.storage import read_manifest
 from activeview.evaluation.evaluate import evaluate
 from activeview.evaluation.report import EvaluationReport
 from activeview.study.paper import METHOD_NAMES
@@ -43,6 +48,8 @@ from activeview.study.tables import write_tables
 from activeview.tracking import (
     TrackingConfig,
     check_reachable,
+    dataset_tags,
+    default_run_name,
     ensure_experiment,
     find_runs,
     log_json,
@@ -73,6 +80,7 @@ class Store:
     experiment: str
     experiment_id: str
     root: Path  # tracking root passed to fits (checkpoints go under it)
+    study: str = ""  # the study tag of every run: <preset>/<experiment>
 
     @property
     def client(self) -> MlflowClient:
@@ -86,7 +94,7 @@ def open_store(preset: Preset) -> Store:
     uri, artifact_location = resolve_tracking_uri(config)
     check_reachable(uri, config.timeout_s)
     experiment_id = ensure_experiment(open_client(uri), preset.experiment, artifact_location)
-    return Store(uri, preset.experiment, experiment_id, root)
+    return Store(uri, preset.experiment, experiment_id, root, f"{preset.name}/{preset.experiment}")
 
 
 def run_key(tags: Mapping[str, str]) -> RunKey | None:
@@ -96,14 +104,51 @@ def run_key(tags: Mapping[str, str]) -> RunKey | None:
         return None
 
 
-def finished_runs(store: Store, dataset: Path) -> dict[RunKey, str]:
-    """Run id of the latest FINISHED run of every key on ``dataset`` in the experiment."""
+def run_config_hash(run: PlannedRun, *extra: object) -> str:
+    """A hash of what ``run`` computes apart from its data: method, key, experiment YAML and
+    arguments (the dataset's path left out: the world hash stands for the data)."""
+    pairs = list(zip(run.args[::2], run.args[1::2], strict=False))
+    payload = {
+        "key": list(run.key),
+        "config": run.config.read_text() if run.config is not None else "",
+        "args": [pair for pair in pairs if pair[0] != "--data.dataset"],
+        "extra": [str(item) for item in extra],
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def run_name(run: PlannedRun) -> str:
+    """The MLflow run name: unique within a study, since its parts are the run's key."""
+    name = default_run_name(
+        {"method": run.method, "category": run.category, "seed": str(run.seed)}
+        | {"observation": run.observation}
+    )
+    assert name is not None
+    return name
+
+
+def finished_runs(
+    store: Store, plan: Sequence[PlannedRun], world_hash: str, evaluation: object
+) -> dict[RunKey, str]:
+    """Run id of the latest FINISHED run of every planned key, on the same world and config."""
+    expected = {run.key: reference_or_fit_hash(run, evaluation) for run in plan}
     done: dict[RunKey, str] = {}
     for record in find_runs(store.uri, store.experiment, finished_only=True):
         key = run_key(record.tags)
-        if key is not None and record.params.get("data.dataset") == str(dataset):
+        if (
+            key in expected
+            and record.tags.get("world_hash") == world_hash
+            and record.tags.get("run_config") == expected[key]
+        ):
             done[key] = record.run_id  # oldest first: a later run replaces an earlier one
     return done
+
+
+def reference_or_fit_hash(run: PlannedRun, evaluation: object) -> str:
+    """A fit's arguments hold its evaluation; a reference run's evaluation is hashed beside."""
+    if run.config is None:
+        return run_config_hash(run, dataclasses.asdict(evaluation))
+    return run_config_hash(run)
 
 
 # --- Reference policies -------------------------------------------------------------------------
@@ -114,8 +159,12 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
     started = time.perf_counter()
     evaluation = preset.evaluation
     client = store.client
-    tags = run_tags(run.method, [run.category], run.observation, run.seed)
-    created = client.create_run(store.experiment_id, tags=tags, run_name=run.label)
+    tags = run_tags(run.method, [run.category], run.observation, run.seed) | {
+        "study": store.study,
+        "run_config": reference_or_fit_hash(run, evaluation),
+        **dataset_tags(read_manifest(dataset)),
+    }
+    created = client.create_run(store.experiment_id, tags=tags, run_name=run_name(run))
     run_id = created.info.run_id
     try:
         bank = load_bank(dataset, [run.category], splits=[evaluation.split], images=False)
@@ -149,6 +198,7 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
 def fit_command_line(run: PlannedRun, store: Store) -> list[str]:
     """The ``activeview fit`` command line of a planned run, logging to ``store``."""
     assert run.config is not None
+    tags = {"study": store.study, "run_config": run_config_hash(run)}
     return [
         sys.executable,
         "-m",
@@ -158,7 +208,8 @@ def fit_command_line(run: PlannedRun, store: Store) -> list[str]:
         *run.args,
         *("--tracking.root", str(store.root)),
         *("--tracking.experiment", store.experiment),
-        *("--tracking.run_name", run.label),
+        *("--tracking.run_name", run_name(run)),
+        *("--tracking.tags", json.dumps(tags, sort_keys=True)),
     ]
 
 
@@ -234,7 +285,7 @@ def read_results(
     failures: Mapping[RunKey, str],
 ) -> Reproduction:
     """The tables' input, read back from MLflow: every planned run's evaluation report."""
-    done = finished_runs(store, dataset)
+    done = finished_runs(store, plan, read_manifest(dataset)["world_hash"], preset.evaluation)
     artifact = f"evaluation/{preset.evaluation.split}.json"
     results = []
     with tempfile.TemporaryDirectory() as scratch:
@@ -345,7 +396,7 @@ def reproduce(
     dataset = preset.dataset.resolve()
     store = open_store(preset)
     plan = plan_runs(preset, dataset)
-    done = finished_runs(store, dataset)
+    done = finished_runs(store, plan, read_manifest(dataset)["world_hash"], preset.evaluation)
     todo = [run for run in plan if run.key not in done]
     report(
         f"{preset.name}: {len(plan)} runs planned in experiment {preset.experiment!r} "
