@@ -103,6 +103,46 @@ def test_the_run_is_tagged_and_holds_the_resolved_config_as_params(trained, tiny
     assert params["trainer.gradient_clip_val"] == "1.0"
 
 
+def test_the_run_is_named_and_records_its_dataset_world_and_detector(trained, tiny_dataset):
+    from mlflow.tracking import MlflowClient
+
+    from activeview.data.storage import read_manifest
+
+    manifest = read_manifest(tiny_dataset)
+    assert trained.run.name == "dt-online-expert/all/seed0"
+    assert trained.run.tags["world_hash"] == manifest["world_hash"]
+    assert trained.run.tags["detector_checksum"] == manifest["detector_checksum"]
+    client = MlflowClient(store(trained.root))
+    experiment = client.get_experiment(trained.run.experiment_id)
+    assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"
+    (logged,) = client.get_run(trained.run.run_id).inputs.dataset_inputs
+    assert logged.dataset.digest == manifest["world_hash"]
+    assert logged.dataset.name == tiny_dataset.name
+    assert str(tiny_dataset.resolve()) in logged.dataset.source
+
+
+def test_the_logged_mlflow_model_loads_back_and_acts_like_the_best_checkpoint(trained):
+    import mlflow
+    import mlflow.pytorch
+
+    from activeview.training.checkpoints import load_module
+
+    uri = f"runs:/{trained.run.run_id}/model"
+    mlflow.set_tracking_uri(store(trained.root))
+    info = mlflow.models.get_model_info(uri)
+    inputs = {spec.name: spec for spec in info.signature.inputs.inputs}
+    assert {"rtg", "timestep", "action", "rgb", "depth", "target", "mask"} <= set(inputs)
+    network = mlflow.pytorch.load_model(uri).eval()
+    best = load_module(trained.checkpoints / "best.ckpt", trained.run.tags["world_hash"]).model
+    batch = {
+        name: torch.zeros((2, *spec.shape[1:]), dtype=getattr(torch, str(spec.type)))
+        for name, spec in inputs.items()
+        if name != "mask"
+    }
+    with torch.no_grad():
+        assert torch.equal(network(batch), best.eval()(batch))
+
+
 def test_the_run_logs_training_validation_online_and_test_metrics(trained):
     run = trained.run
     expected = {
