@@ -288,6 +288,8 @@ def test_flatten_params_dots_nested_keys_and_stringifies() -> None:
         "tracking.experiment": "activeview",
         "tracking.run_name": "None",
         "tracking.timeout_s": "5.0",
+        "tracking.tags": "{}",
+        "tracking.log_model": "True",
     }
 
 
