@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import socket
 import subprocess
 import tempfile
 import urllib.error
@@ -35,7 +36,11 @@ import mlflow
 from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.entities import Param, Run
 from mlflow.exceptions import MlflowException
-from mlflow.protos.databricks_pb2 import RESOURCE_ALREADY_EXISTS, ErrorCode
+from mlflow.protos.databricks_pb2 import (
+    RESOURCE_ALREADY_EXISTS,
+    RESOURCE_DOES_NOT_EXIST,
+    ErrorCode,
+)
 from mlflow.tracking import MlflowClient
 from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH, MAX_PARAMS_TAGS_PER_BATCH
 
@@ -48,6 +53,9 @@ ARTIFACTS_DIR = "artifacts"
 PROBE_PATH = "/api/2.0/mlflow/experiments/search"
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _GIT_TIMEOUT_S = 10.0
+# The process that records a run, so a run left RUNNING by a killed process can be told apart.
+PID_TAG = "pid"
+HOST_TAG = "host"
 
 RunHandle = MLFlowLogger | tuple[MlflowClient, str]
 
@@ -320,6 +328,59 @@ def log_params(target: RunHandle, params: Mapping[str, str]) -> None:
     items = [Param(key, str(value)) for key, value in params.items()]
     for start in range(0, len(items), MAX_PARAMS_TAGS_PER_BATCH):
         client.log_batch(run_id, params=items[start : start + MAX_PARAMS_TAGS_PER_BATCH])
+
+
+# --- Runs of killed processes ------------------------------------------------------------------
+
+
+def process_tags() -> dict[str, str]:
+    """The tags naming this process as the one recording a run (see :func:`mark_stale_runs`)."""
+    return {PID_TAG: str(os.getpid()), HOST_TAG: socket.gethostname()}
+
+
+def mark_stale_runs(client: MlflowClient, experiment_id: str) -> list[str]:
+    """Mark KILLED the RUNNING runs of this host whose process is gone (a ``kill -9``, a crash
+    of the machine); return their ids. Runs of other hosts, or without the tags, are left alone:
+    whether their process lives cannot be told from here."""
+    host = socket.gethostname()
+    stale = []
+    for run in client.search_runs([experiment_id], "attributes.status = 'RUNNING'"):
+        tags = run.data.tags
+        if tags.get(HOST_TAG) == host and not _process_alive(tags.get(PID_TAG, "")):
+            client.set_terminated(run.info.run_id, "KILLED")
+            stale.append(run.info.run_id)
+    return stale
+
+
+def _process_alive(pid: str) -> bool:
+    if not pid.isdigit():
+        return True  # not ours to judge
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's process holds the pid
+    return True
+
+
+def reopen_run(client: MlflowClient, run_id: str, uri: str) -> None:
+    """Set run ``run_id`` (resumed from its checkpoint) RUNNING again, recorded by this process.
+
+    A store that does not hold it is refused: the checkpoint was written with another store.
+    """
+    try:
+        client.get_run(run_id)
+    except MlflowException as error:
+        if error.error_code != ErrorCode.Name(RESOURCE_DOES_NOT_EXIST):
+            raise
+        raise TrackingError(
+            f"the tracking store {uri} has no run {run_id}, which the checkpoint continues: "
+            "set tracking.root / tracking.uri to the store the run was logged to"
+        ) from None
+    client.update_run(run_id, status="RUNNING")
+    for key, value in process_tags().items():
+        client.set_tag(run_id, key, value)
 
 
 # --- Artifacts ----------------------------------------------------------------------------------

@@ -19,22 +19,30 @@ import lightning as L
 from jsonargparse import ArgumentError
 from lightning.pytorch.callbacks import Callback
 from lightning.pytorch.cli import LightningCLI
+from lightning.pytorch.utilities import rank_zero_only
+from mlflow.tracking import MlflowClient
 
 from activeview.cli.arguments import config_error, nest_null_overrides
 from activeview.data.storage import read_manifest
 from activeview.tracking import (
     TrackingConfig,
+    ensure_experiment,
     flatten_params,
     log_params,
     log_text,
     make_logger,
+    mark_stale_runs,
+    process_tags,
+    reopen_run,
+    resolve_tracking_uri,
     run_tags,
     scoped_tracking_uri,
 )
-from activeview.training.checkpoints import checkpoint_callbacks, resume_meta
+from activeview.training.checkpoints import LAST_CHECKPOINT, checkpoint_callbacks, resume_meta
 from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.fit import EvaluationConfig, FitResult, run_fit
 from activeview.training.online import OnlineConfig, OnlineFinetuning
+from activeview.training.signals import StopOnSignal
 from activeview.utils.errors import ConfigError
 
 
@@ -89,12 +97,15 @@ class ActiveViewCLI(LightningCLI):
                 categories=list(self.datamodule.categories or []),
                 observation=self.model.observation_name,
                 seed=int(config.seed_everything),
-            ),
+            )
+            | process_tags(),
             run_id=resume.get("run_id"),
         )
+        if rank_zero_only.rank == 0:
+            tidy_store(config.tracking, resume.get("run_id"))
         # Only rank 0 has an MLflow run; ModelCheckpoint broadcasts rank 0's dirpath at setup.
         directory = Path(config.tracking.root) / "checkpoints" / (logger.run_id or "rank-0")
-        callbacks += checkpoint_callbacks(directory)
+        callbacks += [*checkpoint_callbacks(directory), StopOnSignal(directory / LAST_CHECKPOINT)]
         return self.trainer_class(**trainer_config | {"logger": logger, "callbacks": callbacks})
 
     def _online_callbacks(self) -> list[Callback]:
@@ -102,6 +113,15 @@ class ActiveViewCLI(LightningCLI):
         if config.online is None:
             return []
         return [OnlineFinetuning(config.online, seed=int(config.seed_everything))]
+
+
+def tidy_store(tracking: TrackingConfig, resumed_run: str | None) -> None:
+    """Mark the runs of killed fits KILLED, and set the run being resumed RUNNING again."""
+    uri, artifact_location = resolve_tracking_uri(tracking)
+    client = MlflowClient(uri)
+    mark_stale_runs(client, ensure_experiment(client, tracking.experiment, artifact_location))
+    if resumed_run is not None:
+        reopen_run(client, resumed_run, uri)
 
 
 def run_seed(seed_everything: int | bool) -> int:

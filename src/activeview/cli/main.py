@@ -12,8 +12,13 @@ from activeview.utils.errors import UserError, describe_os_error
 
 def fit_command(args: list[str]) -> int:
     from activeview.cli.fit import fit  # Lightning and MLflow load only for training
+    from activeview.training.signals import TrainingStopped
 
-    fit(args)
+    try:
+        fit(args)
+    except TrainingStopped as stop:  # SIGTERM or SIGINT: not finished, so never exit 0
+        print(f"stopped: {stop}", file=sys.stderr)
+        return stop.exit_code
     return 0
 
 

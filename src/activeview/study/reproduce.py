@@ -46,6 +46,8 @@ from activeview.tracking import (
     ensure_experiment,
     find_runs,
     log_json,
+    mark_stale_runs,
+    process_tags,
     resolve_tracking_uri,
     run_tags,
 )
@@ -84,7 +86,9 @@ def open_store(preset: Preset) -> Store:
     config = TrackingConfig(root=str(root), experiment=preset.experiment)
     uri, artifact_location = resolve_tracking_uri(config)
     check_reachable(uri, config.timeout_s)
-    experiment_id = ensure_experiment(MlflowClient(uri), preset.experiment, artifact_location)
+    client = MlflowClient(uri)
+    experiment_id = ensure_experiment(client, preset.experiment, artifact_location)
+    mark_stale_runs(client, experiment_id)  # runs of killed fits, which are run again
     return Store(uri, preset.experiment, experiment_id, root)
 
 
@@ -113,7 +117,7 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
     started = time.perf_counter()
     evaluation = preset.evaluation
     client = store.client
-    tags = run_tags(run.method, [run.category], run.observation, run.seed)
+    tags = run_tags(run.method, [run.category], run.observation, run.seed) | process_tags()
     created = client.create_run(store.experiment_id, tags=tags, run_name=run.label)
     run_id = created.info.run_id
     try:

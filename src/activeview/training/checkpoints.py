@@ -5,12 +5,16 @@ with an online stage, ``offline.ckpt``. Every checkpoint carries an ``activeview
 world hash of the dataset it was trained on, the observation set, the method, the module class
 and the MLflow run id. Resuming or evaluating with another world or observation set is refused,
 since the weights would silently mean something else.
+
+Checkpoints are loaded with ``torch.load(weights_only=True)``, here and in Lightning's resume:
+they hold only tensors and plain data (configs as dicts), so a crafted file cannot run code.
 """
 
 from __future__ import annotations
 
 import importlib
 import io
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +80,7 @@ def write_meta(checkpoint: dict[str, Any], module: L.LightningModule) -> None:
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The content of an activeview checkpoint, read as tensors and plain data only."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(
@@ -83,8 +88,15 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             "(e.g. mlruns/checkpoints/<run id>/last.ckpt)"
         )
     try:
-        # The checkpoint pickles config dataclasses; only load files you trust.
-        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:
+        # What the weights-only unpickler raises both for garbage and for any object it would
+        # have to build (the way a crafted pickle runs code): the two are not told apart.
+        raise CheckpointError(
+            f"checkpoint {path} is not readable as weights and plain data: it is damaged, not a "
+            "checkpoint, or holds objects that could run code (never loaded); use a checkpoint "
+            "written by activeview fit"
+        ) from None
     except Exception as error:  # torch raises many types for a damaged file
         raise CheckpointError(
             f"checkpoint {path} is not readable ({type(error).__name__}): it is damaged or not "
@@ -145,7 +157,8 @@ def load_module(path: str | Path, world_hash: str) -> L.LightningModule:
     buffer = io.BytesIO()
     torch.save(checkpoint, buffer)
     buffer.seek(0)
-    return module_class.load_from_checkpoint(buffer, map_location="cpu").eval()
+    module = module_class.load_from_checkpoint(buffer, map_location="cpu", weights_only=True)
+    return module.eval()
 
 
 def _policy_module_class(class_path: str, path: str | Path) -> type[L.LightningModule]:

@@ -316,7 +316,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.buffer.extend(trajectories)
 
     def state_dict(self) -> dict[str, Any]:
-        """The buffer, as tensors: checkpoints load with ``torch.load(weights_only=True)``."""
+        """The buffer as tensors and plain data: checkpoints load with ``weights_only=True``."""
         state = self.buffer.state_dict()
         if "trajectories" in state:
             state["trajectories"] = {

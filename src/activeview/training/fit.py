@@ -8,6 +8,7 @@ stage) on the held-out plans, logging each report, its metrics and two figures.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -15,6 +16,7 @@ from pathlib import Path
 import lightning as L
 import torch
 from lightning.pytorch.loggers import MLFlowLogger
+from lightning.pytorch.utilities.exceptions import SIGTERMException
 
 from activeview.data import load_bank
 from activeview.data.bank import SceneBank
@@ -28,6 +30,7 @@ from activeview.training.checkpoints import BEST_CHECKPOINT, LAST_CHECKPOINT, lo
 from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.online import OFFLINE_CHECKPOINT
 from activeview.training.policy_module import PolicyModule, evaluate_module
+from activeview.training.signals import TrainingStopped, stop_callback, stopped
 from activeview.world.config import SPLITS
 
 
@@ -77,8 +80,22 @@ def run_fit(
     evaluation: EvaluationConfig | None,
     ckpt_path: str | None = None,
 ) -> FitResult | None:
-    """Train (resuming from ``ckpt_path``), log the checkpoints, evaluate; None off rank 0."""
-    trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path)
+    """Train (resuming from ``ckpt_path``), log the checkpoints, evaluate; None off rank 0.
+
+    Raises :class:`TrainingStopped` after SIGTERM or SIGINT, with the run marked KILLED.
+    """
+    stop = stop_callback(trainer)
+    try:
+        with stop.catching_signals() if stop is not None else nullcontext():
+            # Weights only, as every activeview load: a crafted checkpoint cannot run code.
+            trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
+    except (TrainingStopped, SIGTERMException) as error:
+        if stop is None:
+            raise
+        if trainer.is_global_zero and isinstance(trainer.logger, MLFlowLogger):
+            # Lightning has just marked it FAILED; a stopped run can be resumed, not debugged.
+            trainer.logger.experiment.set_terminated(trainer.logger.run_id, "KILLED")
+        raise (error if isinstance(error, TrainingStopped) else stopped(trainer, stop)) from None
     if not trainer.is_global_zero:
         return None
     logger: MLFlowLogger = trainer.logger
