@@ -7,6 +7,7 @@ callback; the subprocess ones (slow) signal a real ``activeview fit`` from outsi
 
 from __future__ import annotations
 
+import importlib
 import os
 import signal
 import socket
@@ -21,12 +22,15 @@ from mlflow.tracking import MlflowClient
 
 import activeview.cli.fit as fit_module
 from activeview.cli.main import main
+from activeview.study.presets import PlannedRun
 from activeview.tracking import HOST_TAG, PID_TAG, find_runs, mark_stale_runs
 from activeview.training.checkpoints import checkpoint_meta
 
 sys.path.insert(0, str(Path(__file__).parent))
 from fault_callbacks import SignalAt  # noqa: E402
 
+# The module, not the function of the same name that activeview.study exports.
+reproduce = importlib.import_module("activeview.study.reproduce")
 REPO = Path(__file__).resolve().parents[2]
 OLD_CHECKPOINT = Path(__file__).parents[1] / "fixtures" / "dt_tiny_v0.1.0.ckpt"
 
@@ -77,6 +81,17 @@ def test_a_signal_saves_last_ckpt_marks_the_run_killed_and_exits_non_zero(
     assert main(["fit", *base, "--ckpt_path", str(last)]) == 0
     (resumed,) = find_runs(store(mlflow_root), "tiny", finished_only=False)
     assert (resumed.run_id, resumed.status) == (run.run_id, "FINISHED")
+
+
+def test_reproduce_counts_a_stopped_fit_as_not_finished(tmp_path, monkeypatch) -> None:
+    # What a stopped `activeview fit` does to its parent: the stop line, then exit 143.
+    line = "stopped: training stopped by SIGTERM at epoch 1, step 4: resume with --ckpt_path x"
+    stopped_fit = [sys.executable, "-c", f"import sys; print({line!r}); sys.exit(143)"]
+    monkeypatch.setattr(reproduce, "fit_command_line", lambda run, store: stopped_fit)
+    run = PlannedRun("dt-offline", "bathroom", 0, "target", config=Path("dt.yaml"))
+    store = reproduce.Store("sqlite:///unused", "exp", "0", tmp_path)
+    outcome = reproduce.run_fit_process(run, store, tmp_path, threads=1)
+    assert (outcome.status, outcome.reason) == ("failed", f"exit code 143: {line}")
 
 
 def test_runs_of_dead_processes_on_this_host_are_marked_killed(mlflow_root) -> None:
@@ -138,10 +153,17 @@ def fit_process(args: list[str], beacon: Path, delay_s: float) -> subprocess.Pop
     )
 
 
+def finish(process: subprocess.Popen) -> None:
+    """Wait for a fit that must succeed (reading its pipes, which could fill and block it)."""
+    _, err = process.communicate(timeout=600)
+    assert process.returncode == 0, err[-3000:]
+
+
 def wait_for_epoch(beacon: Path, epoch: int, process: subprocess.Popen, timeout_s: float) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        if beacon.is_file() and int(beacon.read_text().split()[0] or -1) >= epoch:
+        seen = beacon.read_text().split() if beacon.is_file() else []
+        if seen and int(seen[0]) >= epoch:  # empty while the beacon is being written
             return
         assert process.poll() is None, process.communicate()[1][-3000:]
         time.sleep(0.05)
@@ -176,7 +198,7 @@ def test_kill_9_in_the_online_stage_then_resume_equals_the_uninterrupted_run(
 ) -> None:
     args = [*tiny_args(tiny_dataset, mlflow_root), *target_only, "--evaluation", "null"]
     whole = fit_process([*args, "--tracking.experiment", "whole"], tmp_path / "w", delay_s=0.0)
-    assert whole.wait(timeout=600) == 0, whole.communicate()[1][-3000:]
+    finish(whole)
 
     # Killed in epoch 2, the second online epoch: last.ckpt holds epoch 1 and two rollouts.
     beacon = tmp_path / "beacon"
@@ -192,7 +214,7 @@ def test_kill_9_in_the_online_stage_then_resume_equals_the_uninterrupted_run(
     again = fit_process(
         [*args, "--tracking.experiment", "resumed", "--ckpt_path", str(last)], beacon, 0.0
     )
-    assert again.wait(timeout=600) == 0, again.communicate()[1][-3000:]
+    finish(again)
     (reference,) = find_runs(store(mlflow_root), "whole")
     (resumed,) = find_runs(store(mlflow_root), "resumed")
     assert resumed.run_id == run.run_id
@@ -219,7 +241,7 @@ def test_a_kill_9_run_is_marked_killed_by_the_next_fit(
     (stale,) = find_runs(store(mlflow_root), "tiny", finished_only=False)
     assert stale.status == "RUNNING"
     next_fit = fit_process([*args, "--trainer.max_epochs", "1", "--online", "null"], beacon, 0.0)
-    assert next_fit.wait(timeout=600) == 0, next_fit.communicate()[1][-3000:]
+    finish(next_fit)
     status = {
         r.run_id: r.status for r in find_runs(store(mlflow_root), "tiny", finished_only=False)
     }
