@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from fault_callbacks import SignalAt  # beside this file: pytest puts its folder on sys.path
 from mlflow.tracking import MlflowClient
 
 import activeview.cli.fit as fit_module
@@ -25,9 +26,6 @@ from activeview.cli.main import main
 from activeview.study.presets import PlannedRun
 from activeview.tracking import HOST_TAG, PID_TAG, find_runs, mark_stale_runs
 from activeview.training.checkpoints import checkpoint_meta
-
-sys.path.insert(0, str(Path(__file__).parent))
-from fault_callbacks import SignalAt  # noqa: E402
 
 # The module, not the function of the same name that activeview.study exports.
 reproduce = importlib.import_module("activeview.study.reproduce")
@@ -40,30 +38,27 @@ def store(root: Path) -> str:
 
 
 @pytest.fixture
-def built(monkeypatch) -> list:
-    """The LightningCLI objects ``fit`` builds; ``built.first`` callbacks go into the next."""
-    clis: list = []
-    clis_first: list = []
+def first_callbacks(monkeypatch) -> list:
+    """Callbacks put first into the trainer of the next ``fit``, before Lightning's own."""
+    first: list = []
     build = fit_module.build_cli
 
     def capture(args):
         cli = build(args)
-        cli.trainer.callbacks[:0] = clis_first
-        clis_first.clear()
-        clis.append(cli)
+        cli.trainer.callbacks[:0] = first
+        first.clear()
         return cli
 
     monkeypatch.setattr(fit_module, "build_cli", capture)
-    return clis, clis_first
+    return first
 
 
 @pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_saves_last_ckpt_marks_the_run_killed_and_exits_non_zero(
-    signum, code, tiny_dataset, mlflow_root, tiny_args, target_only, built, capsys
+    signum, code, tiny_dataset, mlflow_root, tiny_args, target_only, first_callbacks, capsys
 ):
-    _, first = built
     base = [*tiny_args(tiny_dataset, mlflow_root), *target_only, "--evaluation", "null"]
-    first.append(SignalAt(signum, epoch=1, batch=0))
+    first_callbacks.append(SignalAt(signum, epoch=1, batch=0))
     assert main(["fit", *base]) == code
     err = capsys.readouterr().err.strip().splitlines()
     (run,) = find_runs(store(mlflow_root), "tiny", finished_only=False)
