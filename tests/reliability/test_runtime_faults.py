@@ -59,6 +59,7 @@ def test_a_signal_saves_last_ckpt_marks_the_run_killed_and_exits_non_zero(
 ):
     base = [*tiny_args(tiny_dataset, mlflow_root), *target_only, "--evaluation", "null"]
     first_callbacks.append(SignalAt(signum, epoch=1, batch=0))
+    handlers = [signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)]
     assert main(["fit", *base]) == code
     err = capsys.readouterr().err.strip().splitlines()
     (run,) = find_runs(store(mlflow_root), "tiny", finished_only=False)
@@ -71,7 +72,7 @@ def test_a_signal_saves_last_ckpt_marks_the_run_killed_and_exits_non_zero(
     assert run.status == "KILLED"
     assert checkpoint_meta(last)["run_id"] == run.run_id
     assert torch.load(last, weights_only=True)["global_step"] == 4  # the batch it stopped after
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+    assert [signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)] == handlers
 
     assert main(["fit", *base, "--ckpt_path", str(last)]) == 0
     (resumed,) = find_runs(store(mlflow_root), "tiny", finished_only=False)
