@@ -53,7 +53,9 @@ from activeview.tracking import (
     ensure_experiment,
     find_runs,
     log_json,
+    mark_stale_runs,
     open_client,
+    process_tags,
     resolve_tracking_uri,
     run_tags,
 )
@@ -93,7 +95,9 @@ def open_store(preset: Preset) -> Store:
     config = TrackingConfig(root=str(root), experiment=preset.experiment)
     uri, artifact_location = resolve_tracking_uri(config)
     check_reachable(uri, config.timeout_s)
-    experiment_id = ensure_experiment(open_client(uri), preset.experiment, artifact_location)
+    client = open_client(uri)
+    experiment_id = ensure_experiment(client, preset.experiment, artifact_location)
+    mark_stale_runs(client, experiment_id)  # runs of killed fits, which are run again
     return Store(uri, preset.experiment, experiment_id, root, f"{preset.name}/{preset.experiment}")
 
 
@@ -163,6 +167,7 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
         "study": store.study,
         "run_config": reference_or_fit_hash(run, evaluation),
         **dataset_tags(read_manifest(dataset)),
+        **process_tags(),
     }
     created = client.create_run(store.experiment_id, tags=tags, run_name=run_name(run))
     run_id = created.info.run_id
