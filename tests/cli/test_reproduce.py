@@ -68,6 +68,39 @@ def test_the_tiny_preset_yields_complete_tables_and_resumes(
     assert (out / "table1.md").read_text() == table1
 
 
+def test_the_tiny_preset_runs_as_a_submitit_job_array(tiny_dataset, mlflow_root, tmp_path, capsys):
+    out = tmp_path / "reports"
+    code, stdout, stderr = reproduce(
+        capsys,
+        *("--preset", "tiny", "--out", out, "--dataset", tiny_dataset),
+        *("--tracking-root", mlflow_root, "--launcher", "submitit"),
+        *("--slurm-executor", "local", "--slurm-cpus-per-task", "1"),
+    )
+    assert code == 0, stderr
+    assert "with a submitit job array on local processes" in stdout
+    runs = find_runs(store(mlflow_root), "reproduce-tiny")
+    assert len(runs) == 5 and all(run.status == "FINISHED" for run in runs)
+    tables = (out / "tables.md").read_text()
+    assert "missing runs" not in tables and "| missing" not in tables
+    # Each fit ran as a job of one array: submitit's files, one result per fit.
+    assert len(list((out / "submitit").glob("*_result.pkl"))) == 2
+    assert all(row["this_run"] == "finished" for row in csv.DictReader((out / "runs.csv").open()))
+
+
+def test_slurm_with_the_embedded_store_fails_before_any_run(
+    tiny_dataset, mlflow_root, tmp_path, capsys
+):
+    code, _, stderr = reproduce(
+        capsys,
+        *("--preset", "tiny", "--out", tmp_path / "out", "--dataset", tiny_dataset),
+        *("--tracking-root", mlflow_root, "--launcher", "submitit"),
+    )
+    assert code == 2
+    assert stderr.startswith("error: --launcher submitit runs fits on other nodes")
+    assert len(stderr.strip().splitlines()) == 1 and "MLFLOW_TRACKING_URI=http://" in stderr
+    assert find_runs(store(mlflow_root), "reproduce-tiny") == []
+
+
 def test_a_crashed_run_is_missing_from_the_tables_and_fails_the_command(
     tiny_dataset, mlflow_root, tmp_path, capsys
 ):

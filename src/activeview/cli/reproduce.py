@@ -6,6 +6,18 @@ import argparse
 import sys
 from pathlib import Path
 
+# The submitit launcher's keys (the preset's `slurm`; activeview.study.launchers.SlurmConfig).
+SLURM_OPTIONS = (
+    ("executor", str, "slurm (sbatch) or local (processes here, to try a preset)"),
+    ("partition", str, "the SLURM partition"),
+    ("time_min", int, "each job's time limit, minutes"),
+    ("cpus_per_task", int, "CPU cores (and torch threads) of each job"),
+    ("gpus_per_task", int, "GPUs of each job"),
+    ("mem_gb", int, "memory of each job"),
+    ("array_parallelism", int, "jobs of the array running at once"),
+    ("log_folder", str, "submitit's job files and logs (default <out>/submitit)"),
+)
+
 
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -26,9 +38,37 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--workers", type=int, default=None, help="replaces the preset's workers")
     parser.add_argument(
+        "--launcher",
+        choices=("local", "submitit"),
+        default=None,
+        help="local: fits as subprocesses here (default); submitit: one SLURM job array",
+    )
+    parser.add_argument(
+        "--gpus",
+        type=device_list,
+        default=None,
+        help="local workers' GPUs round-robin, e.g. 0,1 (default: every visible GPU if several)",
+    )
+    for key, kind, text in SLURM_OPTIONS:
+        parser.add_argument(
+            f"--slurm-{key.replace('_', '-')}",
+            dest=f"slurm_{key}",
+            type=kind,
+            default=None,
+            help=f"replaces the preset's slurm.{key}: {text}",
+        )
+    parser.add_argument(
         "--dry-run", action="store_true", help="list the runs that would run, and stop"
     )
     parser.set_defaults(func=reproduce_command)
+
+
+def device_list(text: str) -> list[int]:
+    try:
+        return [int(part) for part in text.split(",")]
+    except ValueError:
+        message = f"{text!r} is not a list of GPU indices like 0,1"
+        raise argparse.ArgumentTypeError(message) from None
 
 
 def reproduce_command(args: argparse.Namespace) -> int:
@@ -40,6 +80,9 @@ def reproduce_command(args: argparse.Namespace) -> int:
         "dataset": args.dataset,
         "tracking_root": args.tracking_root,
         "workers": args.workers,
+        "launcher": args.launcher,
+        "gpus": args.gpus,
+        "slurm": {key: getattr(args, f"slurm_{key}") for key, _, _ in SLURM_OPTIONS},
     }
     preset = load_preset(args.preset, changes)
     summary = reproduce(preset, args.out, dry_run=args.dry_run)

@@ -22,6 +22,7 @@ from typing import Any
 from activeview.data.storage import DatasetError, read_manifest
 from activeview.models.encoders import ImageEncoderConfig, ObservationConfig, TargetEncoderConfig
 from activeview.policies import REFERENCE_POLICIES
+from activeview.study.launchers import LAUNCHERS, SlurmConfig
 from activeview.study.paper import (
     LEARNED_METHODS,
     METHOD_NAMES,
@@ -74,6 +75,9 @@ class Preset:
     ablation: tuple[str, ...] = ()  # Table II variants, names of VARIANT_OFF
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     bootstrap: BootstrapConfig = field(default_factory=BootstrapConfig)
+    launcher: str = "local"  # a name of LAUNCHERS
+    gpus: tuple[int, ...] | None = None  # local workers' devices; None = every visible one
+    slurm: SlurmConfig = field(default_factory=SlurmConfig)
 
 
 @dataclass(frozen=True)
@@ -140,7 +144,12 @@ class PresetFile:
         methods: Table I's methods (tags of :data:`METHOD_NAMES`).
         experiment: the MLflow experiment; null = ``reproduce-<preset name>``.
         tracking_root: the local MLflow store (and checkpoints) folder.
-        workers: fits run in parallel.
+        workers: fits run in parallel by the local launcher.
+        launcher: ``local`` (subprocesses on this machine) or ``submitit`` (a SLURM job array,
+            settings in ``slurm``).
+        gpus: the local workers' GPUs, worker ``i`` on ``gpus[i % len(gpus)]``; null = every
+            GPU this process sees when there are several, else no pinning.
+        slurm: the submitit launcher's job array (:class:`SlurmConfig`).
         categories: room categories; null = every category of the dataset.
         seeds: training seeds, one run each.
         configs: trained method -> experiment YAML (default ``configs/experiment/<method>.yaml``).
@@ -162,9 +171,16 @@ class PresetFile:
     ablation: AblationSpec | None = None
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     bootstrap: BootstrapConfig = field(default_factory=BootstrapConfig)
+    launcher: str = "local"
+    gpus: tuple[int, ...] | None = None
+    slurm: SlurmConfig = field(default_factory=SlurmConfig)
 
     def __post_init__(self) -> None:
         _check_names(self.methods, "methods", tuple(METHOD_NAMES))
+        if self.launcher not in LAUNCHERS:
+            raise ValueError(f"unknown launcher {self.launcher!r}: use {', '.join(LAUNCHERS)}")
+        if self.gpus is not None and (not self.gpus or min(self.gpus) < 0):
+            raise ValueError(f"gpus must be a non-empty list of device indices, got {self.gpus}")
         if self.categories is not None:
             _check_names(self.categories, "categories", CATEGORIES)
         if not self.seeds or min(self.seeds) < 0 or len(set(self.seeds)) < len(self.seeds):
@@ -186,12 +202,18 @@ def _check_names(names: Sequence[str], key: str, known: Sequence[str]) -> None:
 
 
 def load_preset(preset: str, changes: Mapping[str, Any] | None = None) -> Preset:
-    """Read and validate a preset; ``changes`` replace top-level keys (command-line options)."""
+    """Read and validate a preset; ``changes`` replace top-level keys (command-line options),
+    a mapping (``{"slurm": {"partition": "gpu"}}``) only the keys it gives."""
     path = resolve_preset(preset)
     raw = load_yaml(path)
-    given = {key: value for key, value in (changes or {}).items() if value is not None}
-    # Command-line paths arrive as Path objects; the file holds strings.
-    raw |= {key: str(v) if isinstance(v, Path) else v for key, v in given.items()}
+    for key, value in (changes or {}).items():
+        if isinstance(value, Mapping):
+            given = {name: v for name, v in value.items() if v is not None}
+            if given:
+                raw[key] = {**(raw.get(key) or {}), **given}
+        elif value is not None:
+            # Command-line paths arrive as Path objects; the file holds strings.
+            raw[key] = str(value) if isinstance(value, Path) else value
     try:
         spec = from_mapping(PresetFile, raw, "")
     except ConfigError as error:
@@ -220,6 +242,9 @@ def _resolve(path: Path, spec: PresetFile) -> Preset:
         ablation=() if spec.ablation is None else spec.ablation.variants,
         evaluation=spec.evaluation,
         bootstrap=spec.bootstrap,
+        launcher=spec.launcher,
+        gpus=spec.gpus,
+        slurm=spec.slurm,
     )
 
 

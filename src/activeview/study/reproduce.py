@@ -4,9 +4,10 @@ Every planned run (:func:`activeview.study.presets.plan_runs`) that the experime
 already hold as FINISHED (matched by its method, category, seed and observation tags and its
 dataset) is run: reference policies (Random, Expert, Oracle) in this process, logged like a
 fit (tags, params, ``evaluation/<split>.json``, ``<split>/*`` metrics), and trained methods as
-``activeview fit`` subprocesses, ``workers`` at a time with ``cores // workers`` torch threads
-each. An interrupted reproduction therefore resumes where it stopped. The tables are built from
-what MLflow holds afterwards, so a run that crashed is missing there, with its reason.
+``activeview fit`` processes through the preset's launcher (:mod:`activeview.study.launchers`:
+local subprocesses ``workers`` at a time, or a SLURM job array via submitit). An interrupted
+reproduction therefore resumes where it stopped. The tables are built from what MLflow holds
+afterwards, so a run that crashed is missing there, with its reason.
 """
 
 from __future__ import annotations
@@ -14,12 +15,9 @@ from __future__ import annotations
 import csv
 import json
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +28,7 @@ from mlflow.tracking import MlflowClient
 from activeview.data import load_bank
 from activeview.evaluation.evaluate import evaluate
 from activeview.evaluation.report import EvaluationReport
+from activeview.study.launchers import Launcher, Outcome, Store, make_launcher
 from activeview.study.paper import METHOD_NAMES
 from activeview.study.presets import (
     PlannedRun,
@@ -52,30 +51,6 @@ from activeview.tracking import (
 
 RunKey = tuple[str, str, int, str]
 PROGRESS_BAR = "MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR"
-_LOG_TAIL = 40  # lines of a failed run's log searched for its error
-
-
-@dataclass(frozen=True)
-class Outcome:
-    run: PlannedRun
-    status: str  # "finished" or "failed"
-    seconds: float
-    reason: str = ""
-    log: Path | None = None
-
-
-@dataclass(frozen=True)
-class Store:
-    """The MLflow store and experiment of a reproduction."""
-
-    uri: str
-    experiment: str
-    experiment_id: str
-    root: Path  # tracking root passed to fits (checkpoints go under it)
-
-    @property
-    def client(self) -> MlflowClient:
-        return MlflowClient(self.uri)
 
 
 def open_store(preset: Preset) -> Store:
@@ -142,54 +117,7 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
     return Outcome(run, "finished", time.perf_counter() - started)
 
 
-# --- Trained methods ----------------------------------------------------------------------------
-
-
-def fit_command_line(run: PlannedRun, store: Store) -> list[str]:
-    """The ``activeview fit`` command line of a planned run, logging to ``store``."""
-    assert run.config is not None
-    return [
-        sys.executable,
-        "-m",
-        "activeview.cli.main",
-        "fit",
-        *("--config", str(run.config)),
-        *run.args,
-        *("--tracking.root", str(store.root)),
-        *("--tracking.experiment", store.experiment),
-        *("--tracking.run_name", run.label),
-    ]
-
-
-def run_fit_process(run: PlannedRun, store: Store, logs: Path, threads: int) -> Outcome:
-    """One ``activeview fit`` subprocess, its output in ``logs/<label>.log``."""
-    started = time.perf_counter()
-    log = logs / f"{run.label}.log"
-    env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
-    with log.open("w") as output:
-        done = subprocess.run(
-            fit_command_line(run, store), stdout=output, stderr=subprocess.STDOUT, env=env
-        )
-    seconds = time.perf_counter() - started
-    if done.returncode == 0:
-        return Outcome(run, "finished", seconds, log=log)
-    return Outcome(run, "failed", seconds, f"exit code {done.returncode}: {error_line(log)}", log)
-
-
-def error_line(log: Path) -> str:
-    """The last line of a failed run's log that reports the error (else its last line)."""
-    lines = [line.strip() for line in log.read_text(errors="replace").splitlines()[-_LOG_TAIL:]]
-    lines = [line for line in lines if line]
-    errors = [line for line in lines if "error" in line.lower()]
-    return (errors or lines or ["no output"])[-1]
-
-
 # --- The whole reproduction ---------------------------------------------------------------------
-
-
-def threads_per_worker(workers: int) -> int:
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, (cores or 1) // workers)
 
 
 def execute(
@@ -198,9 +126,10 @@ def execute(
     dataset: Path,
     store: Store,
     logs: Path,
+    launcher: Launcher,
     report: Callable[[str], None] = print,
 ) -> list[Outcome]:
-    """Run every planned run: reference policies first, then fits ``workers`` at a time."""
+    """Run every planned run: reference policies first, then the fits through ``launcher``."""
     logs.mkdir(parents=True, exist_ok=True)
     outcomes = []
     total = len(runs)
@@ -216,12 +145,8 @@ def execute(
     for run in runs:
         if run.config is None:
             done(run_reference(run, preset, dataset, store))
-    fits = [run for run in runs if run.config is not None]
-    threads = threads_per_worker(preset.workers)
-    with ThreadPoolExecutor(max_workers=preset.workers) as pool:
-        futures = [pool.submit(run_fit_process, run, store, logs, threads) for run in fits]
-        for future in as_completed(futures):
-            done(future.result())
+    for outcome in launcher.launch([run for run in runs if run.config is not None], store, logs):
+        done(outcome)
     return outcomes
 
 
@@ -343,20 +268,23 @@ def reproduce(
     """Run what the experiment lacks, then write the tables under ``out`` (None: dry run)."""
     dataset = preset.dataset.resolve()
     store = open_store(preset)
+    launcher = make_launcher(
+        preset.launcher, preset.workers, preset.gpus, preset.slurm, store, out.resolve()
+    )
     plan = plan_runs(preset, dataset)
     done = finished_runs(store, dataset)
     todo = [run for run in plan if run.key not in done]
     report(
         f"{preset.name}: {len(plan)} runs planned in experiment {preset.experiment!r} "
         f"({store.uri}), {len(plan) - len(todo)} finished before, {len(todo)} to run "
-        f"with {preset.workers} worker(s) x {threads_per_worker(preset.workers)} thread(s)"
+        f"with {launcher.describe()}"
     )
     if dry_run:
         for run in todo:
             report(f"  would run {run.label}")
         return None
     out.mkdir(parents=True, exist_ok=True)
-    outcomes = execute(todo, preset, dataset, store, out / "logs", report)
+    outcomes = execute(todo, preset, dataset, store, (out / "logs").resolve(), launcher, report)
     failures = {o.run.key: o.reason for o in outcomes if o.status == "failed"}
     reproduction = read_results(preset, plan, store, dataset, failures)
     written = write_tables(reproduction, out, preset.bootstrap)
