@@ -7,7 +7,10 @@
 #   activeview reproduce --preset paper --out reports/paper
 # 120 Table I fits + 36 ablation fits. Each experiment config is sized for about an hour on
 # 2 CPU cores, so on CPU this is days; not measured on a GPU here. Raise `workers` to run
-# several fits side by side on one GPU (each gets cores // workers CPU threads for its data).
+# several fits side by side on one GPU (each gets cores // workers CPU threads for its data);
+# on several GPUs the workers take them round-robin. On a SLURM cluster, one job per fit:
+#   activeview reproduce --preset paper --out reports/paper --launcher submitit \
+#       --slurm-partition <partition> --slurm-gpus-per-task 1   (needs MLFLOW_TRACKING_URI: README)
 # Interrupted? Run the same command again: finished runs are skipped.
 dataset: data/default
 experiment: reproduce-paper

@@ -136,6 +136,10 @@ def test_observation_tags_follow_the_config_and_the_nulled_encoders():
             "evaluation.episodes must be >= 1, got 0",
         ),
         ({"evaluation": {"runs": 3}}, "unknown key evaluation.runs: valid keys are episodes"),
+        ({"launcher": "ray"}, "unknown launcher 'ray': use local, submitit"),
+        ({"gpus": []}, "gpus must be a non-empty list of device indices"),
+        ({"slurm": {"executor": "pbs"}}, "unknown executor 'pbs': use slurm, local"),
+        ({"slurm": {"queue": "gpu"}}, "unknown key slurm.queue: valid keys are array_parallelism"),
     ],
     ids=[
         "key",
@@ -151,6 +155,10 @@ def test_observation_tags_follow_the_config_and_the_nulled_encoders():
         "variant",
         "episodes",
         "evaluation-key",
+        "launcher",
+        "gpus",
+        "slurm-executor",
+        "slurm-key",
     ],
 )
 def test_a_bad_preset_is_one_line_naming_the_thing(changes, message, two_categories, tmp_path):
@@ -160,6 +168,16 @@ def test_a_bad_preset_is_one_line_naming_the_thing(changes, message, two_categor
     text = str(error.value)
     assert "\n" not in text
     assert text.startswith(f"preset {path}") and message in text, text
+
+
+def test_command_line_slurm_settings_replace_only_the_keys_they_give(dataset, tmp_path):
+    slurm = {"partition": "cpu", "time_min": 30, "setup": ["module load cuda"]}
+    path = write(tmp_path, **tiny(dataset, launcher="submitit", slurm=slurm))
+    preset = load_preset(path, {"slurm": {"partition": "gpu", "mem_gb": None}, "gpus": [1, 0]})
+    assert preset.launcher == "submitit" and preset.gpus == (1, 0)
+    assert (preset.slurm.partition, preset.slurm.time_min) == ("gpu", 30)
+    assert preset.slurm.setup == ("module load cuda",) and preset.slurm.mem_gb is None
+    assert load_preset(path).slurm.partition == "cpu"
 
 
 def test_a_missing_dataset_names_it_and_the_build_command(tmp_path):

@@ -7,6 +7,7 @@ epochs of 4 rollouts) on the tiny world, mostly with the target encoder only (fa
 from __future__ import annotations
 
 import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -151,35 +152,33 @@ class BufferProbe(Callback):
         torch.save(state, Path(self.out) / f"rank{trainer.global_rank}.pt")
 
 
-@pytest.mark.slow
-def test_ddp_ranks_share_one_buffer_and_log_validation_once(
-    tiny_dataset, mlflow_root, tmp_path, tiny_args, target_only
-):
-    probe = tmp_path / "probe"
-    command = [
+def ddp_fit(dataset: Path, root: Path, probe: Path, tiny_args, target_only, *trainer) -> list:
+    """The command line of a tiny DDP fit on CPU (gloo) whose ranks save their end state."""
+    return [
         sys.executable,
         "-m",
         "activeview.cli.main",
         "fit",
-        *tiny_args(tiny_dataset, mlflow_root),
+        *tiny_args(dataset, root),
         *target_only,
-        "--evaluation",
-        "null",
-        "--trainer.strategy",
-        "ddp",
-        "--trainer.devices",
-        "2",
-        "--trainer.accelerator",
-        "cpu",
+        *("--evaluation", "null"),
+        *("--trainer.strategy", "ddp"),
+        *("--trainer.accelerator", "cpu"),
+        *trainer,
         "--trainer.callbacks+=test_online.BufferProbe",
         f"--trainer.callbacks.out={probe}",
     ]
-    path = os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])
-    env = {**os.environ, "PYTHONPATH": path, "OMP_NUM_THREADS": "1"}
-    env.pop("MLFLOW_TRACKING_URI", None)
-    done = subprocess.run(command, env=env, cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
 
+
+def ddp_env(**variables: str) -> dict[str, str]:
+    """This environment, without any scheduler's, with the probe importable."""
+    path = os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("SLURM_", "MLFLOW_"))}
+    return env | {"PYTHONPATH": path, "OMP_NUM_THREADS": "1"} | variables
+
+
+def assert_ranks_agree(probe: Path, mlflow_root: Path) -> None:
+    """Both ranks end with one buffer, one model and one validation; MLflow has one run."""
     ranks = [torch.load(probe / f"rank{r}.pt", weights_only=False) for r in (0, 1)]
     for name in ("added", "capacity"):
         assert ranks[0]["buffer"][name] == ranks[1]["buffer"][name]
@@ -197,3 +196,59 @@ def test_ddp_ranks_share_one_buffer_and_log_validation_once(
     epochs = 3
     assert len(run.history["val/reward_mean"]) == epochs  # once per epoch, not once per rank
     assert len(run.history["train/loss"]) == epochs * 3
+
+
+@pytest.mark.slow
+def test_ddp_ranks_share_one_buffer_and_log_validation_once(
+    tiny_dataset, mlflow_root, tmp_path, tiny_args, target_only
+):
+    probe = tmp_path / "probe"
+    command = ddp_fit(
+        tiny_dataset, mlflow_root, probe, tiny_args, target_only, "--trainer.devices", "2"
+    )
+    done = subprocess.run(
+        command, env=ddp_env(), cwd=REPO, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert_ranks_agree(probe, mlflow_root)
+
+
+@pytest.mark.slow
+def test_two_nodes_of_one_device_train_as_one_ddp_run(
+    tiny_dataset, mlflow_root, tmp_path, tiny_args, target_only
+):
+    """``--trainer.num_nodes 2``: one process per node, as srun starts them on SLURM, here two
+    processes on loopback told their node by the variables a launcher sets."""
+    probe = tmp_path / "probe"
+    command = ddp_fit(
+        tiny_dataset,
+        mlflow_root,
+        probe,
+        tiny_args,
+        target_only,
+        *("--trainer.num_nodes", "2", "--trainer.devices", "1"),
+    )
+    with socket.socket() as free:
+        free.bind(("127.0.0.1", 0))
+        port = str(free.getsockname()[1])
+    nodes = [
+        subprocess.Popen(
+            command,
+            env=ddp_env(
+                MASTER_ADDR="127.0.0.1",
+                MASTER_PORT=port,
+                WORLD_SIZE="2",
+                NODE_RANK=str(rank),
+                LOCAL_RANK="0",
+            ),
+            cwd=REPO,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for rank in (0, 1)
+    ]
+    outputs = [node.communicate(timeout=600)[0] for node in nodes]
+    for node, output in zip(nodes, outputs, strict=True):
+        assert node.returncode == 0, output[-3000:]
+    assert_ranks_agree(probe, mlflow_root)

@@ -1,10 +1,11 @@
 """Reproduction presets (``configs/reproduce/*.yaml``) and the runs they plan.
 
 A preset names the dataset, the methods of Table I, the room categories, the seeds, per-method
-overrides of the experiment configs, the ablation of Table II, the parallel workers, the
-MLflow experiment and tracking root, and the evaluation protocol. It is validated whole before
-anything runs: an unknown key, method, category or preset, or a missing dataset or experiment
-config, is a one-line :class:`ConfigError` naming the thing and the fix.
+overrides of the experiment configs, the ablation of Table II, how the fits run (the launcher,
+its workers, GPUs or SLURM job array), the MLflow experiment and tracking root, and the
+evaluation protocol. It is validated whole before anything runs: an unknown key, method,
+category or preset, or a missing dataset or experiment config, is a one-line
+:class:`ConfigError` naming the thing and the fix.
 
 Every run is identified by the tags ``activeview fit`` records (method, category, seed,
 observation), so a reproduction recognises the runs it has already finished. Relative paths in
