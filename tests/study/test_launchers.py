@@ -108,7 +108,8 @@ class FakeExecutor:
 
     def map_array(self, function, *iterables):
         self.arrays.append(list(zip(*iterables, strict=True)))
-        return [FakeJob(str(index), function) for index in range(len(iterables[0]))]
+        self.jobs = [FakeJob(str(index), function) for index in range(len(iterables[0]))]
+        return self.jobs
 
 
 class FakeJob:
@@ -117,7 +118,10 @@ class FakeJob:
         self.paths = SimpleNamespace(stderr=f"/logs/{job_id}_0_log.err")
 
     def done(self) -> bool:
-        return True
+        return self.job_id != "2"  # job 2 runs until cancelled
+
+    def cancel(self, check: bool) -> None:
+        self.cancelled = True
 
     def result(self) -> Outcome:
         if self.job_id == "1":
@@ -164,6 +168,23 @@ def test_the_fits_are_one_job_array_with_the_presets_slurm_settings(tmp_path):
     assert outcomes[1].run == planned(1)
     assert outcomes[1].reason == "job 1: Job (task=0) failed during processing with trace:"
     assert outcomes[1].log == Path("/logs/1_0_log.err")
+
+
+def test_an_interrupted_wait_cancels_the_jobs_still_running(tmp_path):
+    executors = []
+
+    def make(folder, cluster):
+        executors.append(FakeExecutor(folder, cluster))
+        return executors[-1]
+
+    launcher = SubmititLauncher(SlurmConfig(), tmp_path, "n", make, poll_s=0)
+    store = Store("http://head:5000", "exp", "1", tmp_path)
+    waiting = launcher.launch([planned(0), planned(1), planned(2)], store, tmp_path)
+    assert [next(waiting).status, next(waiting).status] == ["finished", "failed"]
+    jobs = executors[0].jobs
+    assert not any(hasattr(job, "cancelled") for job in jobs)
+    waiting.close()  # what Ctrl-C in the consumer does to the generator
+    assert [hasattr(job, "cancelled") for job in jobs] == [False, False, True]
 
 
 def test_unset_slurm_settings_are_left_to_the_cluster():

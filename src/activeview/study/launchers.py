@@ -280,13 +280,18 @@ class SubmititLauncher:
             run_fit_process, fits, [store] * count, [logs] * count, [threads] * count
         )
         pending = {job.job_id: (job, fit) for job, fit in zip(jobs, fits, strict=True)}
-        while pending:
-            for job_id, (job, fit) in list(pending.items()):
-                if job.done():
-                    del pending[job_id]
-                    yield job_outcome(job, fit, time.perf_counter() - started)
-            if pending:
-                time.sleep(self.poll_s)
+        try:
+            while pending:
+                for job_id, (job, fit) in list(pending.items()):
+                    if job.done():
+                        del pending[job_id]
+                        yield job_outcome(job, fit, time.perf_counter() - started)
+                if pending:
+                    time.sleep(self.poll_s)
+        finally:
+            # Interrupted (Ctrl-C): no job left running, or a rerun would train its fit twice.
+            for job, _ in pending.values():
+                job.cancel(check=False)
 
 
 def job_outcome(job: Any, fit: PlannedRun, seconds: float) -> Outcome:
