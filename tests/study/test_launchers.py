@@ -19,7 +19,6 @@ from activeview.study.launchers import (
     error_line,
     fit_command_line,
     make_launcher,
-    run_fit_process,
     submission_parameters,
     threads_per_worker,
     visible_gpus,
@@ -74,27 +73,37 @@ def test_pinning_needs_several_visible_gpus_or_an_explicit_list():
     assert visible_gpus([1], 4, {}) == ("1",)
 
 
-def test_each_fit_subprocess_runs_on_its_workers_gpu(monkeypatch, tmp_path):
+def record_envs(monkeypatch, parties: int) -> list[str | None]:
+    """Fake fit subprocesses recording their ``CUDA_VISIBLE_DEVICES``, ``parties`` at a time."""
     seen, lock = [], threading.Lock()
-    running = threading.Barrier(2, timeout=10)  # both workers busy at once
+    together = threading.Barrier(parties, timeout=10)
 
     def fake_run(command, stdout, stderr, env):
         with lock:
             seen.append(env.get("CUDA_VISIBLE_DEVICES"))
-        running.wait()
+        together.wait()
         return subprocess.CompletedProcess(command, 0)
 
     monkeypatch.setattr(launchers.subprocess, "run", fake_run)
-    store = Store("sqlite:///x.db", "exp", "1", tmp_path)
-    outcomes = list(LocalLauncher(2, ("0", "1")).launch([planned(0), planned(1)], store, tmp_path))
-    assert sorted(seen) == ["0", "1"]
-    assert all(outcome.status == "finished" for outcome in outcomes)
+    return seen
 
-    seen.clear()
+
+def test_each_fit_subprocess_runs_on_its_workers_gpu(monkeypatch, tmp_path):
+    seen = record_envs(monkeypatch, parties=2)  # both workers busy at once
+    store = Store("sqlite:///x.db", "exp", "1", tmp_path)
+    fits = [planned(seed) for seed in range(4)]
+    outcomes = list(LocalLauncher(2, ("0", "1")).launch(fits, store, tmp_path))
+    assert all(outcome.status == "finished" for outcome in outcomes)
+    # The two fits running at once are on the two GPUs, each time.
+    assert sorted(seen[:2]) == sorted(seen[2:]) == ["0", "1"]
+
+
+def test_without_gpus_to_pin_the_inherited_devices_stay(monkeypatch, tmp_path):
+    seen = record_envs(monkeypatch, parties=1)
     monkeypatch.setenv("CUDA_VISIBLE_DEVICES", "7")
-    running = threading.Barrier(1)
-    run_fit_process(planned(0), store, tmp_path, 1, gpu=None)
-    assert seen == ["7"]  # no GPUs to pin: the inherited setting stays
+    store = Store("sqlite:///x.db", "exp", "1", tmp_path)
+    list(LocalLauncher(1).launch([planned(0)], store, tmp_path))
+    assert seen == ["7"]
 
 
 class FakeExecutor:

@@ -17,7 +17,7 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -172,7 +172,9 @@ def threads_per_worker(workers: int) -> int:
     return max(1, (cores or 1) // workers)
 
 
-def visible_gpus(requested: Sequence[int] | None, count: int, environ: dict[str, str]) -> tuple:
+def visible_gpus(
+    requested: Sequence[int] | None, count: int, environ: Mapping[str, str]
+) -> tuple[str, ...]:
     """The devices to pin workers to: ``requested`` if given, else the ``count`` devices this
     process sees (named as its ``CUDA_VISIBLE_DEVICES`` names them) when there are several;
     () = pin nothing."""
@@ -202,7 +204,8 @@ class LocalLauncher:
 
     def launch(self, fits: Sequence[PlannedRun], store: Store, logs: Path) -> Iterator[Outcome]:
         threads = threads_per_worker(self.workers)
-        # A fit takes a free worker's device and gives it back, so no two share one early.
+        # Each fit holds its worker slot's device while it runs, so the fits running at once
+        # are always spread over the GPUs round-robin, whichever finish first.
         free: Queue[str | None] = Queue()
         for gpu in worker_gpus(self.workers, self.gpus):
             free.put(gpu)
@@ -316,7 +319,7 @@ def make_launcher(
     """The preset's launcher; SLURM with the embedded store is refused before anything runs."""
     if launcher == "local":
         count = _cuda_device_count() if gpus is None else 0
-        return LocalLauncher(workers, visible_gpus(gpus, count, dict(os.environ)))
+        return LocalLauncher(workers, visible_gpus(gpus, count, os.environ))
     if slurm.executor != "local" and store.embedded:
         raise ConfigError(
             f"--launcher submitit runs fits on other nodes, which cannot share the store "
