@@ -17,6 +17,7 @@ Only training, study and CLI code import this module: models know nothing of MLf
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import os
 import subprocess
@@ -32,18 +33,40 @@ from urllib.parse import urlparse
 from urllib.request import url2pathname
 
 import mlflow
+import mlflow.pytorch
 from lightning.pytorch.loggers import MLFlowLogger
-from mlflow.entities import Param, Run
+from mlflow.data.dataset_source_registry import resolve_dataset_source
+from mlflow.data.meta_dataset import MetaDataset
+from mlflow.entities import DatasetInput, InputTag, Param, Run
 from mlflow.exceptions import MlflowException
+from mlflow.models import infer_signature
 from mlflow.protos.databricks_pb2 import RESOURCE_ALREADY_EXISTS, ErrorCode
 from mlflow.tracking import MlflowClient
+from mlflow.utils.mlflow_tags import MLFLOW_DATASET_CONTEXT
 from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH, MAX_PARAMS_TAGS_PER_BATCH
+from sqlalchemy.exc import SQLAlchemyError
 
 from activeview.utils.errors import ConfigError, UserError
 from activeview.world.catalog import CATEGORIES
 
 EMBEDDED_DB = "mlflow.db"
+LOCK_SUFFIX = ".lock"  # mlflow.db.lock beside the database serialises creating its schema
+# Stores MLflow's client opens: SQLAlchemy databases (a driver may follow, postgresql+psycopg2),
+# tracking servers, file stores (only with MLFLOW_ALLOW_FILE_STORE=true) and Databricks.
+SUPPORTED_SCHEMES = (
+    "sqlite",
+    "postgresql",
+    "mysql",
+    "mssql",
+    "http",
+    "https",
+    "file",
+    "databricks",
+)
 ARTIFACTS_DIR = "artifacts"
+# The MLflow UI opens an experiment by its kind; without it, on the GenAI tracing page.
+EXPERIMENT_KIND = {"mlflow.experimentKind": "custom_model_development"}
+FULL_OBSERVATION = "rgb+depth+target+class"  # left out of run names: the paper's default
 # The REST call MLflow's client itself makes first; GET works on every MLflow server version.
 PROBE_PATH = "/api/2.0/mlflow/experiments/search"
 _PACKAGE_DIR = Path(__file__).resolve().parent
@@ -63,8 +86,10 @@ class TrackingConfig:
     uri: str | None = None  # None: $MLFLOW_TRACKING_URI, else the SQLite store under root
     root: str = "mlruns"  # the embedded store's folder
     experiment: str = "activeview"
-    run_name: str | None = None  # None: MLflow makes one up
+    run_name: str | None = None  # None: what the run is, e.g. dt-online-expert/kitchen/seed0
     timeout_s: float = 5.0  # how long a tracking server may take to answer the probe
+    tags: dict[str, str] = dataclasses.field(default_factory=dict)  # extra run tags (study, ...)
+    log_model: bool = True  # log the trained network as an MLflow model (``model/``)
 
 
 @dataclass(frozen=True)
@@ -107,7 +132,7 @@ def resolve_tracking_uri(config: TrackingConfig) -> tuple[str, str | None]:
 
 def check_reachable(uri: str, timeout_s: float) -> None:
     """Fail fast, with the fix, when runs could not be logged to ``uri``."""
-    scheme = urlparse(uri).scheme
+    scheme = check_scheme(uri)
     if scheme in ("http", "https"):
         _probe_server(uri, timeout_s)
         return
@@ -116,6 +141,69 @@ def check_reachable(uri: str, timeout_s: float) -> None:
         _check_writable(database.parent, uri)
     elif scheme in ("", "file"):
         _check_writable(_nearest_existing(_file_store_path(uri)), uri)
+
+
+def check_scheme(uri: str) -> str:
+    """The scheme of ``uri`` ("" for a plain path), refused unless MLflow can open it."""
+    scheme = urlparse(uri).scheme
+    if scheme.split("+", 1)[0] not in ("", *SUPPORTED_SCHEMES):
+        raise TrackingError(
+            f"tracking uri {uri} has the unsupported scheme {scheme!r}: use one of "
+            f"{', '.join(f'{name}://' for name in SUPPORTED_SCHEMES)}, or unset it for mlruns/"
+        )
+    return scheme
+
+
+def open_client(uri: str) -> MlflowClient:
+    """A client of ``uri``; an embedded store's schema is created or migrated under its lock.
+
+    MLflow creates and migrates a SQLite schema on the first client of a process, and two
+    processes doing it at once break the store for good ("_alembic_tmp_... already exists").
+    Later clients in the process reuse the store MLflow caches per uri, so one locked first use
+    per process is enough.
+    """
+    database = _sqlite_path(uri)
+    with tracking_errors(uri):
+        if database is None:
+            return MlflowClient(uri)
+        with store_lock(database):
+            return MlflowClient(uri)
+
+
+@contextmanager
+def store_lock(database: Path) -> Iterator[None]:
+    """Hold the exclusive lock of the SQLite store ``database`` (``<database>.lock``).
+
+    ``flock`` is released by the kernel when its holder dies, so a killed run never leaves the
+    store locked.
+    """
+    lock = database.with_name(database.name + LOCK_SUFFIX)
+    try:
+        handle = lock.open("a")
+    except OSError as error:
+        raise TrackingError(
+            f"cannot open the lock {lock} of the tracking store ({error.strerror}): "
+            "set tracking.root to a writable folder"
+        ) from None
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+@contextmanager
+def tracking_errors(uri: str) -> Iterator[None]:
+    """MLflow's and SQLAlchemy's errors as one-line TrackingErrors naming the store."""
+    try:
+        yield
+    except (MlflowException, SQLAlchemyError) as error:
+        first = str(getattr(error, "message", error)).strip().splitlines() or [type(error).__name__]
+        raise TrackingError(
+            f"tracking store {uri} failed: {first[0]} (check the uri; an embedded store that "
+            "stays broken can be moved aside for a new one)"
+        ) from None
 
 
 def _sqlite_path(uri: str) -> Path | None:
@@ -205,12 +293,12 @@ def make_logger(
     """
     uri, artifact_location = resolve_tracking_uri(config)
     check_reachable(uri, config.timeout_s)
-    ensure_experiment(MlflowClient(uri), config.experiment, artifact_location)
+    ensure_experiment(open_client(uri), config.experiment, artifact_location)
     return MLFlowLogger(
         experiment_name=config.experiment,
-        run_name=config.run_name,
+        run_name=config.run_name or default_run_name(tags),
         tracking_uri=uri,
-        tags=dict(tags),
+        tags={**tags, **config.tags},
         log_model=False,
         artifact_location=artifact_location,
         run_id=run_id,
@@ -220,15 +308,21 @@ def make_logger(
 def ensure_experiment(client: MlflowClient, name: str, artifact_location: str | None) -> str:
     """The id of experiment ``name``, created unless it exists; runs started together may race
     to create it, and all of them then join the one that won."""
-    found = client.get_experiment_by_name(name)
-    if found is not None:
+    with tracking_errors(client.tracking_uri):
+        found = client.get_experiment_by_name(name)
+        if found is None:
+            try:
+                return client.create_experiment(
+                    name, artifact_location=artifact_location, tags=EXPERIMENT_KIND
+                )
+            except MlflowException as error:
+                if error.error_code != ErrorCode.Name(RESOURCE_ALREADY_EXISTS):
+                    raise
+            found = client.get_experiment_by_name(name)
+        for key, value in EXPERIMENT_KIND.items():  # experiments made before the tag was set
+            if found.tags.get(key) != value:
+                client.set_experiment_tag(found.experiment_id, key, value)
         return found.experiment_id
-    try:
-        return client.create_experiment(name, artifact_location=artifact_location)
-    except MlflowException as error:
-        if error.error_code != ErrorCode.Name(RESOURCE_ALREADY_EXISTS):
-            raise
-    return client.get_experiment_by_name(name).experiment_id
 
 
 def run_tags(
@@ -244,6 +338,35 @@ def run_tags(
         "git_commit": commit,
         "git_dirty": dirty,
     }
+
+
+def default_run_name(tags: Mapping[str, str]) -> str | None:
+    """What the run is, from its tags: ``method/category/seed<n>``, plus the observation tag
+    unless it is the full one (None without a method tag: MLflow then makes a name up)."""
+    if "method" not in tags:
+        return None
+    name = f"{tags['method']}/{tags.get('category', 'all')}/seed{tags.get('seed', '0')}"
+    observation = tags.get("observation", FULL_OBSERVATION)
+    return name if observation == FULL_OBSERVATION else f"{name}/{observation}"
+
+
+def dataset_tags(manifest: Mapping[str, Any]) -> dict[str, str]:
+    """The tags that say which world and detector a dataset (its manifest) was built from."""
+    return {
+        "world_hash": str(manifest["world_hash"]),
+        "detector_checksum": str(manifest["detector_checksum"]),
+    }
+
+
+def log_dataset(target: RunHandle, dataset: Path, manifest: Mapping[str, Any]) -> None:
+    """Record ``dataset`` as the run's input (MLflow's Dataset column): digest = world hash."""
+    source = resolve_dataset_source(str(Path(dataset).resolve()))
+    record = MetaDataset(source, name=Path(dataset).name, digest=str(manifest["world_hash"]))
+    client, run_id = _client_and_run(target)
+    # The entity mlflow.log_input itself logs; the client call needs no active fluent run.
+    context = InputTag(key=MLFLOW_DATASET_CONTEXT, value="training")
+    with tracking_errors(client.tracking_uri):
+        client.log_inputs(run_id, [DatasetInput(record._to_mlflow_entity(), tags=[context])])
 
 
 def category_tag(categories: Sequence[str] | None) -> str:
@@ -318,8 +441,9 @@ def log_params(target: RunHandle, params: Mapping[str, str]) -> None:
     """
     client, run_id = _client_and_run(target)
     items = [Param(key, str(value)) for key, value in params.items()]
-    for start in range(0, len(items), MAX_PARAMS_TAGS_PER_BATCH):
-        client.log_batch(run_id, params=items[start : start + MAX_PARAMS_TAGS_PER_BATCH])
+    with tracking_errors(client.tracking_uri):
+        for start in range(0, len(items), MAX_PARAMS_TAGS_PER_BATCH):
+            client.log_batch(run_id, params=items[start : start + MAX_PARAMS_TAGS_PER_BATCH])
 
 
 # --- Artifacts ----------------------------------------------------------------------------------
@@ -338,7 +462,8 @@ def log_text(target: RunHandle, text: str, artifact_path: str) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         local = Path(tmp) / name
         local.write_text(text)
-        client.log_artifact(run_id, str(local), directory)
+        with tracking_errors(client.tracking_uri):
+            client.log_artifact(run_id, str(local), directory)
 
 
 def log_plot(target: RunHandle, draw: Callable[[Path], Path], artifact_path: str) -> None:
@@ -367,7 +492,39 @@ def log_file(target: RunHandle, path: str | Path, artifact_dir: str | None = Non
     if not path.is_file():
         raise FileNotFoundError(f"cannot log {path} as an artifact: it is not a file")
     client, run_id = _client_and_run(target)
-    client.log_artifact(run_id, str(path), artifact_dir)
+    with tracking_errors(client.tracking_uri):
+        client.log_artifact(run_id, str(path), artifact_dir)
+
+
+def log_pytorch_model(
+    target: RunHandle, network: Any, inputs: Mapping[str, Any], output: Any, name: str = "model"
+) -> None:
+    """Log ``network`` (a torch module) as the run's MLflow model ``name``, its signature
+    inferred from example ``inputs`` (numpy arrays by key) and their ``output``."""
+    client, run_id = _client_and_run(target)
+    signature = infer_signature(dict(inputs), output)
+    with tracking_errors(client.tracking_uri), _active_run(client, run_id):
+        # Pickled: MLflow's traced "pt2" format takes tensors, not the dict a DT batch is.
+        mlflow.pytorch.log_model(
+            network, name=name, signature=signature, serialization_format="pickle"
+        )
+
+
+@contextmanager
+def _active_run(client: MlflowClient, run_id: str) -> Iterator[None]:
+    """Make ``run_id`` MLflow's active run (the model API has only the fluent form) on the
+    client's store, leaving its status as it was (Lightning's logger sets it)."""
+    before = os.environ.get("MLFLOW_TRACKING_URI")
+    status = client.get_run(run_id).info.status
+    mlflow.set_tracking_uri(client.tracking_uri)
+    try:
+        mlflow.start_run(run_id=run_id)
+        try:
+            yield
+        finally:
+            mlflow.end_run(status=status)
+    finally:
+        mlflow.set_tracking_uri(before)
 
 
 def _client_and_run(target: RunHandle) -> tuple[MlflowClient, str]:
@@ -411,35 +568,39 @@ def find_runs(
     Only finished runs unless ``finished_only`` is False; each record has its status.
     """
     client = _reader(uri, timeout_s)
-    found = client.get_experiment_by_name(experiment)
-    if found is None:
-        raise TrackingError(
-            f"no experiment {experiment!r} in {uri}: log a run to it first, or check the name"
-        )
-    clauses = [filter_string, "attributes.status = 'FINISHED'" if finished_only else ""]
-    query = " AND ".join(clause for clause in clauses if clause)
-    runs: list[Run] = []
-    token = None
-    while True:
-        page = client.search_runs(
-            [found.experiment_id], query, order_by=["attributes.start_time ASC"], page_token=token
-        )
-        runs.extend(page)
-        token = page.token
-        if not token:
-            break
-    keys = tuple(metric_keys)
-    return [_record(client, run, keys) for run in runs]
+    with tracking_errors(uri):
+        found = client.get_experiment_by_name(experiment)
+        if found is None:
+            raise TrackingError(
+                f"no experiment {experiment!r} in {uri}: log a run to it first, or check the name"
+            )
+        clauses = [filter_string, "attributes.status = 'FINISHED'" if finished_only else ""]
+        query = " AND ".join(clause for clause in clauses if clause)
+        runs: list[Run] = []
+        token = None
+        while True:
+            page = client.search_runs(
+                [found.experiment_id],
+                query,
+                order_by=["attributes.start_time ASC"],
+                page_token=token,
+            )
+            runs.extend(page)
+            token = page.token
+            if not token:
+                break
+        keys = tuple(metric_keys)
+        return [_record(client, run, keys) for run in runs]
 
 
 def _reader(uri: str, timeout_s: float) -> MlflowClient:
-    if urlparse(uri).scheme in ("http", "https"):
+    if check_scheme(uri) in ("http", "https"):
         _probe_server(uri, timeout_s)
     database = _sqlite_path(uri)
     if database is not None and not database.is_file():
         # MlflowClient would silently create an empty store there.
         raise TrackingError(f"no MLflow store at {database}: check the tracking uri {uri}")
-    return MlflowClient(uri)
+    return open_client(uri)
 
 
 def _record(client: MlflowClient, run: Run, metric_keys: tuple[str, ...]) -> RunRecord:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import threading
 from pathlib import Path
@@ -24,25 +25,32 @@ from activeview.study.launchers import (
     visible_gpus,
     worker_gpus,
 )
-from activeview.study.presets import PlannedRun
+from activeview.study.presets import PlannedRun, run_config_hash
 from activeview.utils.errors import ConfigError
+
+DQN = Path(__file__).resolve().parents[2] / "configs" / "experiment" / "dqn.yaml"
 
 
 def planned(seed: int) -> PlannedRun:
-    return PlannedRun("dqn", "kitchen", seed, "target+class", Path("dqn.yaml"), ())
+    return PlannedRun("dqn", "kitchen", seed, "target+class", DQN, ())
 
 
 def test_the_fit_command_logs_to_the_reproductions_experiment(tmp_path):
-    run = PlannedRun("dqn", "kitchen", 1, "rgb+depth+target+class", Path("dqn.yaml"), ("--a", "1"))
+    config = tmp_path / "dqn.yaml"
+    config.write_text("seed_everything: 0\n")
+    run = PlannedRun("dqn", "kitchen", 1, "rgb+depth+target+class", config, ("--a", "1"))
     store = Store("sqlite:///x.db", "exp", "1", tmp_path)
     command = fit_command_line(run, store)
     assert command[1:4] == ["-m", "activeview.cli.main", "fit"]
-    assert command[4:8] == ["--config", "dqn.yaml", "--a", "1"]
-    assert command[-6:] == [
+    assert command[4:8] == ["--config", str(config), "--a", "1"]
+    assert command[-8:-1] == [
         *("--tracking.root", str(tmp_path)),
         *("--tracking.experiment", "exp"),
-        *("--tracking.run_name", "dqn-kitchen-seed1-rgb+depth+target+class"),
+        *("--tracking.run_name", "dqn/kitchen/seed1"),
+        "--tracking.tags",
     ]
+    tags = json.loads(command[-1])
+    assert tags == {"study": "", "run_config": run_config_hash(run)}
 
 
 def test_a_failed_runs_reason_is_its_last_error_line(tmp_path):

@@ -13,6 +13,7 @@ same MLflow experiment:
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -22,18 +23,14 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from queue import Queue
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 from urllib.parse import urlparse
 
 from mlflow.tracking import MlflowClient
 
+from activeview.study.presets import PlannedRun, SlurmConfig, run_config_hash, run_name
 from activeview.utils.errors import ConfigError
 
-if TYPE_CHECKING:
-    from activeview.study.presets import PlannedRun
-
-LAUNCHERS = ("local", "submitit")
-EXECUTORS = ("slurm", "local")  # submitit's: sbatch, or processes on this machine
 _LOG_TAIL = 40  # lines of a failed run's log searched for its error
 _SERVER_HINT = (
     "start a tracking server (mlflow server --backend-store-uri sqlite:///mlruns/mlflow.db "
@@ -58,6 +55,7 @@ class Store:
     experiment: str
     experiment_id: str
     root: Path  # tracking root passed to fits (checkpoints go under it)
+    study: str = ""  # the study tag of every run: <preset>/<experiment>
 
     @property
     def client(self) -> MlflowClient:
@@ -67,44 +65,6 @@ class Store:
     def embedded(self) -> bool:
         """A SQLite or file store: only processes that see this machine's disk can share it."""
         return urlparse(self.uri).scheme in ("", "file", "sqlite")
-
-
-@dataclass(frozen=True)
-class SlurmConfig:
-    """The job array of ``--launcher submitit`` (the preset's ``slurm`` key).
-
-    Args:
-        executor: ``slurm`` submits with sbatch; ``local`` runs the jobs as processes of this
-            machine through submitit (to try a preset before a cluster, and in the tests).
-        partition: the SLURM partition; null = the cluster's default.
-        time_min: each job's time limit, minutes.
-        cpus_per_task: CPU cores of each job, and its fit's torch threads.
-        gpus_per_task: GPUs of each job (SLURM sets its ``CUDA_VISIBLE_DEVICES``).
-        mem_gb: memory of each job; null = the partition's default.
-        array_parallelism: jobs of the array running at once (sbatch ``--array=...%N``).
-        log_folder: submitit's folder (job scripts, pickles, each job's stdout and stderr);
-            null = ``<out>/submitit``. On SLURM it must be on a disk the nodes share.
-        setup: shell lines each job runs first, e.g. ``source .venv/bin/activate``.
-    """
-
-    executor: str = "slurm"
-    partition: str | None = None
-    time_min: int = 240
-    cpus_per_task: int = 4
-    gpus_per_task: int = 0
-    mem_gb: int | None = None
-    array_parallelism: int = 64
-    log_folder: str | None = None
-    setup: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        if self.executor not in EXECUTORS:
-            raise ValueError(f"unknown executor {self.executor!r}: use {', '.join(EXECUTORS)}")
-        for key in ("time_min", "cpus_per_task", "array_parallelism"):
-            if getattr(self, key) < 1:
-                raise ValueError(f"{key} must be a positive integer, got {getattr(self, key)}")
-        if self.gpus_per_task < 0:
-            raise ValueError(f"gpus_per_task must be >= 0, got {self.gpus_per_task}")
 
 
 class Launcher(Protocol):
@@ -123,6 +83,7 @@ class Launcher(Protocol):
 def fit_command_line(run: PlannedRun, store: Store) -> list[str]:
     """The ``activeview fit`` command line of a planned run, logging to ``store``."""
     assert run.config is not None
+    tags = {"study": store.study, "run_config": run_config_hash(run)}
     return [
         sys.executable,
         "-m",
@@ -132,7 +93,8 @@ def fit_command_line(run: PlannedRun, store: Store) -> list[str]:
         *run.args,
         *("--tracking.root", str(store.root)),
         *("--tracking.experiment", store.experiment),
-        *("--tracking.run_name", run.label),
+        *("--tracking.run_name", run_name(run)),
+        *("--tracking.tags", json.dumps(tags, sort_keys=True)),
     ]
 
 

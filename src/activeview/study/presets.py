@@ -14,6 +14,7 @@ a preset are relative to the working directory, as in the experiment configs.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -23,12 +24,12 @@ from typing import Any
 from activeview.data.storage import DatasetError, read_manifest
 from activeview.models.encoders import ImageEncoderConfig, ObservationConfig, TargetEncoderConfig
 from activeview.policies import REFERENCE_POLICIES
-from activeview.study.launchers import LAUNCHERS, SlurmConfig
 from activeview.study.paper import (
     LEARNED_METHODS,
     METHOD_NAMES,
 )
 from activeview.study.results import BootstrapConfig
+from activeview.tracking import default_run_name
 from activeview.training.fit import EvaluationConfig
 from activeview.utils.config import from_mapping, load_yaml
 from activeview.utils.errors import ConfigError
@@ -48,6 +49,8 @@ VARIANT_OFF: dict[str, tuple[str, ...]] = {
     "without-depth": ("depth",),
     "without-both": ("rgb", "depth"),
 }
+LAUNCHERS = ("local", "submitit")  # activeview.study.launchers
+EXECUTORS = ("slurm", "local")  # submitit's: sbatch, or processes on this machine
 # Set by the preset for every run (its identity and evaluation), never by an override.
 PROTOCOL_KEYS = (
     "data.dataset",
@@ -58,6 +61,44 @@ PROTOCOL_KEYS = (
     "tracking",
     "config",
 )
+
+
+@dataclass(frozen=True)
+class SlurmConfig:
+    """The job array of ``--launcher submitit`` (the preset's ``slurm`` key).
+
+    Args:
+        executor: ``slurm`` submits with sbatch; ``local`` runs the jobs as processes of this
+            machine through submitit (to try a preset before a cluster, and in the tests).
+        partition: the SLURM partition; null = the cluster's default.
+        time_min: each job's time limit, minutes.
+        cpus_per_task: CPU cores of each job, and its fit's torch threads.
+        gpus_per_task: GPUs of each job (SLURM sets its ``CUDA_VISIBLE_DEVICES``).
+        mem_gb: memory of each job; null = the partition's default.
+        array_parallelism: jobs of the array running at once (sbatch ``--array=...%N``).
+        log_folder: submitit's folder (job scripts, pickles, each job's stdout and stderr);
+            null = ``<out>/submitit``. On SLURM it must be on a disk the nodes share.
+        setup: shell lines each job runs first, e.g. ``source .venv/bin/activate``.
+    """
+
+    executor: str = "slurm"
+    partition: str | None = None
+    time_min: int = 240
+    cpus_per_task: int = 4
+    gpus_per_task: int = 0
+    mem_gb: int | None = None
+    array_parallelism: int = 64
+    log_folder: str | None = None
+    setup: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.executor not in EXECUTORS:
+            raise ValueError(f"unknown executor {self.executor!r}: use {', '.join(EXECUTORS)}")
+        for key in ("time_min", "cpus_per_task", "array_parallelism"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"{key} must be a positive integer, got {getattr(self, key)}")
+        if self.gpus_per_task < 0:
+            raise ValueError(f"gpus_per_task must be >= 0, got {self.gpus_per_task}")
 
 
 @dataclass(frozen=True)
@@ -99,6 +140,29 @@ class PlannedRun:
     @property
     def label(self) -> str:
         return f"{self.method}-{self.category}-seed{self.seed}-{self.observation}"
+
+
+def run_config_hash(run: PlannedRun, *extra: object) -> str:
+    """A hash of what ``run`` computes apart from its data: method, key, experiment YAML and
+    arguments (the dataset's path left out: the world hash stands for the data)."""
+    pairs = list(zip(run.args[::2], run.args[1::2], strict=False))
+    payload = {
+        "key": list(run.key),
+        "config": run.config.read_text() if run.config is not None else "",
+        "args": [pair for pair in pairs if pair[0] != "--data.dataset"],
+        "extra": [str(item) for item in extra],
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def run_name(run: PlannedRun) -> str:
+    """The MLflow run name: unique within a study, since its parts are the run's key."""
+    name = default_run_name(
+        {"method": run.method, "category": run.category, "seed": str(run.seed)}
+        | {"observation": run.observation}
+    )
+    assert name is not None
+    return name
 
 
 # --- Loading ------------------------------------------------------------------------------------
