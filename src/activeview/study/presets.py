@@ -1,10 +1,11 @@
 """Reproduction presets (``configs/reproduce/*.yaml``) and the runs they plan.
 
 A preset names the dataset, the methods of Table I, the room categories, the seeds, per-method
-overrides of the experiment configs, the ablation of Table II, the parallel workers, the
-MLflow experiment and tracking root, and the evaluation protocol. It is validated whole before
-anything runs: an unknown key, method, category or preset, or a missing dataset or experiment
-config, is a one-line :class:`ConfigError` naming the thing and the fix.
+overrides of the experiment configs, the ablation of Table II, how the fits run (the launcher,
+its workers, GPUs or SLURM job array), the MLflow experiment and tracking root, and the
+evaluation protocol. It is validated whole before anything runs: an unknown key, method,
+category or preset, or a missing dataset or experiment config, is a one-line
+:class:`ConfigError` naming the thing and the fix.
 
 Every run is identified by the tags ``activeview fit`` records (method, category, seed,
 observation), so a reproduction recognises the runs it has already finished. Relative paths in
@@ -13,6 +14,7 @@ a preset are relative to the working directory, as in the experiment configs.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -27,6 +29,7 @@ from activeview.study.paper import (
     METHOD_NAMES,
 )
 from activeview.study.results import BootstrapConfig
+from activeview.tracking import default_run_name
 from activeview.training.fit import EvaluationConfig
 from activeview.utils.config import from_mapping, load_yaml
 from activeview.utils.errors import ConfigError
@@ -46,6 +49,8 @@ VARIANT_OFF: dict[str, tuple[str, ...]] = {
     "without-depth": ("depth",),
     "without-both": ("rgb", "depth"),
 }
+LAUNCHERS = ("local", "submitit")  # activeview.study.launchers
+EXECUTORS = ("slurm", "local")  # submitit's: sbatch, or processes on this machine
 # Set by the preset for every run (its identity and evaluation), never by an override.
 PROTOCOL_KEYS = (
     "data.dataset",
@@ -56,6 +61,44 @@ PROTOCOL_KEYS = (
     "tracking",
     "config",
 )
+
+
+@dataclass(frozen=True)
+class SlurmConfig:
+    """The job array of ``--launcher submitit`` (the preset's ``slurm`` key).
+
+    Args:
+        executor: ``slurm`` submits with sbatch; ``local`` runs the jobs as processes of this
+            machine through submitit (to try a preset before a cluster, and in the tests).
+        partition: the SLURM partition; null = the cluster's default.
+        time_min: each job's time limit, minutes.
+        cpus_per_task: CPU cores of each job, and its fit's torch threads.
+        gpus_per_task: GPUs of each job (SLURM sets its ``CUDA_VISIBLE_DEVICES``).
+        mem_gb: memory of each job; null = the partition's default.
+        array_parallelism: jobs of the array running at once (sbatch ``--array=...%N``).
+        log_folder: submitit's folder (job scripts, pickles, each job's stdout and stderr);
+            null = ``<out>/submitit``. On SLURM it must be on a disk the nodes share.
+        setup: shell lines each job runs first, e.g. ``source .venv/bin/activate``.
+    """
+
+    executor: str = "slurm"
+    partition: str | None = None
+    time_min: int = 240
+    cpus_per_task: int = 4
+    gpus_per_task: int = 0
+    mem_gb: int | None = None
+    array_parallelism: int = 64
+    log_folder: str | None = None
+    setup: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.executor not in EXECUTORS:
+            raise ValueError(f"unknown executor {self.executor!r}: use {', '.join(EXECUTORS)}")
+        for key in ("time_min", "cpus_per_task", "array_parallelism"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"{key} must be a positive integer, got {getattr(self, key)}")
+        if self.gpus_per_task < 0:
+            raise ValueError(f"gpus_per_task must be >= 0, got {self.gpus_per_task}")
 
 
 @dataclass(frozen=True)
@@ -74,6 +117,9 @@ class Preset:
     ablation: tuple[str, ...] = ()  # Table II variants, names of VARIANT_OFF
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     bootstrap: BootstrapConfig = field(default_factory=BootstrapConfig)
+    launcher: str = "local"  # a name of LAUNCHERS
+    gpus: tuple[int, ...] | None = None  # local workers' devices; None = every visible one
+    slurm: SlurmConfig = field(default_factory=SlurmConfig)
 
 
 @dataclass(frozen=True)
@@ -94,6 +140,29 @@ class PlannedRun:
     @property
     def label(self) -> str:
         return f"{self.method}-{self.category}-seed{self.seed}-{self.observation}"
+
+
+def run_config_hash(run: PlannedRun, *extra: object) -> str:
+    """A hash of what ``run`` computes apart from its data: method, key, experiment YAML and
+    arguments (the dataset's path left out: the world hash stands for the data)."""
+    pairs = list(zip(run.args[::2], run.args[1::2], strict=False))
+    payload = {
+        "key": list(run.key),
+        "config": run.config.read_text() if run.config is not None else "",
+        "args": [pair for pair in pairs if pair[0] != "--data.dataset"],
+        "extra": [str(item) for item in extra],
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def run_name(run: PlannedRun) -> str:
+    """The MLflow run name: unique within a study, since its parts are the run's key."""
+    name = default_run_name(
+        {"method": run.method, "category": run.category, "seed": str(run.seed)}
+        | {"observation": run.observation}
+    )
+    assert name is not None
+    return name
 
 
 # --- Loading ------------------------------------------------------------------------------------
@@ -140,7 +209,12 @@ class PresetFile:
         methods: Table I's methods (tags of :data:`METHOD_NAMES`).
         experiment: the MLflow experiment; null = ``reproduce-<preset name>``.
         tracking_root: the local MLflow store (and checkpoints) folder.
-        workers: fits run in parallel.
+        workers: fits run in parallel by the local launcher.
+        launcher: ``local`` (subprocesses on this machine) or ``submitit`` (a SLURM job array,
+            settings in ``slurm``).
+        gpus: the local workers' GPUs, worker ``i`` on ``gpus[i % len(gpus)]``; null = every
+            GPU this process sees when there are several, else no pinning.
+        slurm: the submitit launcher's job array (:class:`SlurmConfig`).
         categories: room categories; null = every category of the dataset.
         seeds: training seeds, one run each.
         configs: trained method -> experiment YAML (default ``configs/experiment/<method>.yaml``).
@@ -162,9 +236,16 @@ class PresetFile:
     ablation: AblationSpec | None = None
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     bootstrap: BootstrapConfig = field(default_factory=BootstrapConfig)
+    launcher: str = "local"
+    gpus: tuple[int, ...] | None = None
+    slurm: SlurmConfig = field(default_factory=SlurmConfig)
 
     def __post_init__(self) -> None:
         _check_names(self.methods, "methods", tuple(METHOD_NAMES))
+        if self.launcher not in LAUNCHERS:
+            raise ValueError(f"unknown launcher {self.launcher!r}: use {', '.join(LAUNCHERS)}")
+        if self.gpus is not None and (not self.gpus or min(self.gpus) < 0):
+            raise ValueError(f"gpus must be a non-empty list of device indices, got {self.gpus}")
         if self.categories is not None:
             _check_names(self.categories, "categories", CATEGORIES)
         if not self.seeds or min(self.seeds) < 0 or len(set(self.seeds)) < len(self.seeds):
@@ -186,12 +267,18 @@ def _check_names(names: Sequence[str], key: str, known: Sequence[str]) -> None:
 
 
 def load_preset(preset: str, changes: Mapping[str, Any] | None = None) -> Preset:
-    """Read and validate a preset; ``changes`` replace top-level keys (command-line options)."""
+    """Read and validate a preset; ``changes`` replace top-level keys (command-line options),
+    a mapping (``{"slurm": {"partition": "gpu"}}``) only the keys it gives."""
     path = resolve_preset(preset)
     raw = load_yaml(path)
-    given = {key: value for key, value in (changes or {}).items() if value is not None}
-    # Command-line paths arrive as Path objects; the file holds strings.
-    raw |= {key: str(v) if isinstance(v, Path) else v for key, v in given.items()}
+    for key, value in (changes or {}).items():
+        if isinstance(value, Mapping):
+            given = {name: v for name, v in value.items() if v is not None}
+            if given:
+                raw[key] = {**(raw.get(key) or {}), **given}
+        elif value is not None:
+            # Command-line paths arrive as Path objects; the file holds strings.
+            raw[key] = str(value) if isinstance(value, Path) else value
     try:
         spec = from_mapping(PresetFile, raw, "")
     except ConfigError as error:
@@ -220,6 +307,9 @@ def _resolve(path: Path, spec: PresetFile) -> Preset:
         ablation=() if spec.ablation is None else spec.ablation.variants,
         evaluation=spec.evaluation,
         bootstrap=spec.bootstrap,
+        launcher=spec.launcher,
+        gpus=spec.gpus,
+        slurm=spec.slurm,
     )
 
 
