@@ -1,4 +1,4 @@
-"""``activeview dataset build | verify | info | export-minari``."""
+"""``activeview dataset build | verify | info | features | export-minari``."""
 
 from __future__ import annotations
 
@@ -8,6 +8,12 @@ import os
 from pathlib import Path
 
 from activeview.data.build import build_dataset
+from activeview.data.features import (
+    FEATURE_ENCODERS,
+    ensure_features,
+    feature_paths,
+    load_features,
+)
 from activeview.data.inspect import dataset_info, verify_dataset
 from activeview.envs.batched import DEFAULT_HORIZON
 from activeview.policies import POLICIES
@@ -63,6 +69,19 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     info.add_argument("path", type=Path)
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=info_command)
+
+    features = commands.add_parser(
+        "features",
+        allow_abbrev=False,
+        help="compute a frozen encoder's features of every view (the cached training path)",
+    )
+    features.add_argument("--dataset", required=True, type=Path, help="dataset directory")
+    features.add_argument("--encoder", choices=sorted(FEATURE_ENCODERS), default="detector")
+    features.add_argument(
+        "--force", action="store_true", help="recompute even when the cache is up to date"
+    )
+    features.add_argument("--no-progress", action="store_true", help="no progress bar")
+    features.set_defaults(func=features_command)
 
     export = commands.add_parser(
         "export-minari",
@@ -129,6 +148,18 @@ def info_command(args: argparse.Namespace) -> int:
                 f"{category:<12} {split:<6} {row['plans']:>5} {row['poses']:>7} "
                 f"{row['targets']:>7} {row['episodes']:>8} {row['bytes'] / 1e6:>7.1f}"
             )
+    return 0
+
+
+def features_command(args: argparse.Namespace) -> int:
+    built = ensure_features(args.dataset, args.encoder, args.force, not args.no_progress)
+    cache = load_features(args.dataset, args.encoder, build=False)
+    array, _ = feature_paths(args.dataset, args.encoder)
+    state = "computed" if built else "up to date"
+    print(
+        f"{array}: {args.encoder} features {state}, {cache.features.shape[0]} views x "
+        f"{cache.features.shape[1]}, {array.stat().st_size / 1e6:.1f} MB"
+    )
     return 0
 
 

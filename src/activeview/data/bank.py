@@ -7,7 +7,7 @@ are addressed per floor plan by a *slot* in ``[0, n_slots)`` (padding slots have
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -57,6 +57,9 @@ class SceneBank:
     cell_size: float
     rgb: np.ndarray | None = None  # (P, H, W, 3) uint8, None when loaded without images
     depth: np.ndarray | None = None  # (P, H, W) float16 metres
+    # Frozen encoders' (P, F) float16 features by encoder name (data/features.py).
+    features: dict[str, np.ndarray] = field(default_factory=dict)
+    root: str | None = None  # the dataset directory it was loaded from, if any
 
     @property
     def n_poses(self) -> int:

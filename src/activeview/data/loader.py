@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from activeview.data.bank import Episodes, SceneBank
+from activeview.data.features import attach_features
 from activeview.data.storage import (
     IMAGE_FIELDS,
     DatasetError,
@@ -65,17 +67,22 @@ def load_bank(
     categories: Sequence[str] | None = None,
     splits: Sequence[str] | None = None,
     images: bool = True,
+    features: Sequence[str] = (),
 ) -> SceneBank:
-    """All poses of the chosen plans in RAM; ``images=False`` skips RGB and depth (fast, small)."""
+    """All poses of the chosen plans in RAM; ``images=False`` skips RGB and depth (fast, small).
+
+    ``features`` names frozen encoders whose cached features are attached (computed first when
+    missing or stale, see :mod:`activeview.data.features`).
+    """
     root = Path(root)
     manifest = read_manifest(root)
     names = _select(manifest, categories, splits, root)
     records = [_read_checked(root, name, manifest["world"]) for name in names]
-    bank = _concatenate(names, records, manifest)
-    if not images:
-        return bank
-    rgb, depth = _read_images(root, names, bank.pose_offset, manifest["world"]["camera"])
-    return SceneBank(**{**bank.__dict__, "rgb": rgb, "depth": depth})
+    bank = replace(_concatenate(names, records, manifest), root=str(root))
+    if images:
+        rgb, depth = _read_images(root, names, bank.pose_offset, manifest["world"]["camera"])
+        bank = replace(bank, rgb=rgb, depth=depth)
+    return attach_features(bank, root, features) if features else bank
 
 
 def _read_checked(root: Path, name: str, world: dict) -> PlanRecord:

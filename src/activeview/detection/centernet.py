@@ -90,6 +90,11 @@ class CenterNet(nn.Module):
 
     def forward(self, x: Tensor) -> CenterNetOutput:
         """``x (B, 3, H, W)`` float images from ``images_to_tensor``."""
+        y = self.neck(x)
+        return CenterNetOutput(self.heatmap(y), self.log_size(y), self.offset(y))
+
+    def neck(self, x: Tensor) -> Tensor:
+        """The stride-4 map ``(B, neck_width, H/4, W/4)`` that the three heads read."""
         x = self.stem(x)
         features = []
         for stage in self.stages:
@@ -98,8 +103,7 @@ class CenterNet(nn.Module):
         y = self.laterals[-1](features[-1])
         for lateral, feature in zip(self.laterals[-2::-1], features[-2::-1], strict=True):
             y = F.interpolate(y, scale_factor=2.0, mode="nearest") + lateral(feature)
-        y = self.head(y)
-        return CenterNetOutput(self.heatmap(y), self.log_size(y), self.offset(y))
+        return self.head(y)
 
 
 def images_to_tensor(images: np.ndarray, device: torch.device | str = "cpu") -> Tensor:

@@ -17,6 +17,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from activeview.data.features import CACHED, FEATURE_ENCODERS, FEATURE_MODALITY, FEATURE_WIDTH
 from activeview.world.catalog import OBJECT_CLASSES
 
 CNN = "cnn"
@@ -40,6 +41,10 @@ class ImageEncoderConfig:
     (scripts/bench_train.py --anchor d3rlpy), its policy quality not yet measured.
     ``pretrained`` loads timm's weights from the local cache only; ``weights`` loads a local
     state dict (``.pth``/``.safetensors``) into the timm backbone.
+    ``cached:<encoder>`` (``cached:detector`` for RGB: the shipped detector's pooled maps;
+    ``cached:depth-grid`` for depth: a grid of mean and nearest depth) reads that frozen
+    encoder's features, computed once per view of the dataset (``activeview dataset
+    features``), through a trainable ``features``-wide projection: no pixels in training.
     """
 
     backbone: str = CNN
@@ -60,6 +65,11 @@ class ImageEncoderConfig:
             raise ValueError(f"features={self.features} must be positive")
         if self.stem_stride < 1:
             raise ValueError(f"stem_stride={self.stem_stride} must be >= 1 (2 halves the view)")
+        if self.cached is not None:
+            if self.cached not in FEATURE_ENCODERS:
+                names = ", ".join(CACHED + name for name in FEATURE_ENCODERS)
+                raise ValueError(f"unknown cached encoder '{self.backbone}': use one of {names}")
+            return
         if self.backbone == CNN:
             if self.pretrained or self.weights is not None:
                 raise ValueError(
@@ -80,6 +90,11 @@ class ImageEncoderConfig:
                 f"unknown image backbone '{self.backbone}': use 'cnn' or a timm model name "
                 "(list them with timm.list_models('*resnet*'))"
             )
+
+    @property
+    def cached(self) -> str | None:
+        """The frozen encoder of a ``cached:<encoder>`` backbone, else ``None``."""
+        return self.backbone.removeprefix(CACHED) if self.backbone.startswith(CACHED) else None
 
     def cnn_blocks(self) -> list[tuple[int, int, int, int]]:
         """(width, kernel, stride, padding) of each of the CNN's conv blocks."""
@@ -134,6 +149,18 @@ class ObservationConfig:
             )
         if self.max_depth <= 0:
             raise ValueError(f"observation.max_depth={self.max_depth} must be positive (metres)")
+        for modality, part in (("rgb", self.rgb), ("depth", self.depth)):
+            if part is not None and part.cached is not None:
+                if FEATURE_MODALITY[part.cached] != modality:
+                    raise ValueError(
+                        f"observation.{modality}.backbone '{part.backbone}' encodes "
+                        f"{FEATURE_MODALITY[part.cached]} views: use it for observation."
+                        f"{FEATURE_MODALITY[part.cached]}"
+                    )
+                if self.fuse_rgbd:
+                    raise ValueError(
+                        "observation.fuse_rgbd reads pixels: set it false with a cached backbone"
+                    )
 
     @property
     def fused(self) -> bool:
@@ -144,8 +171,8 @@ class ObservationConfig:
     def keys(self) -> tuple[str, ...]:
         """The batch keys the encoder reads, in a fixed order."""
         enabled = (
-            ("rgb", self.rgb is not None),
-            ("depth", self.depth is not None),
+            (_view_key("rgb", self.rgb), self.rgb is not None),
+            (_view_key("depth", self.depth), self.depth is not None),
             ("target", self.target is not None),
             ("target_class", self.target_class),
         )
@@ -155,6 +182,13 @@ class ObservationConfig:
     def name(self) -> str:
         """A short id of the observation set, e.g. ``"rgb+depth+target+class"``."""
         return "+".join(key.removeprefix("target_") for key in self.keys)
+
+
+def _view_key(modality: str, config: ImageEncoderConfig | None) -> str:
+    """A view's batch key: the modality, or ``cached:<encoder>`` for cached features."""
+    if config is None or config.cached is None:
+        return modality
+    return config.backbone
 
 
 def require_keys(batch: Mapping[str, Tensor], keys: Sequence[str]) -> None:
@@ -320,6 +354,21 @@ class ImageEncoder(nn.Module):
         return self.head(self.backbone(normalised))
 
 
+class CachedFeatureEncoder(nn.Module):
+    """A frozen encoder's cached features (N, F) -> features (N, config.features)."""
+
+    def __init__(self, config: ImageEncoderConfig) -> None:
+        super().__init__()
+        self.config = config
+        width = FEATURE_WIDTH[config.cached]
+        self.head = nn.Sequential(
+            nn.LayerNorm(width), nn.Linear(width, config.features), nn.GELU()
+        )
+
+    def forward(self, features: Tensor) -> Tensor:
+        return self.head(features.to(self.head[1].weight.dtype))
+
+
 class TargetEncoder(nn.Module):
     """The target's boxes and score (N, 9) -> features (N, config.features)."""
 
@@ -336,6 +385,14 @@ class TargetEncoder(nn.Module):
         # A zero score is "not detected"; an explicit flag keeps it apart from a tiny score.
         detected = (target[:, SCORE : SCORE + 1] > 0).to(target.dtype)
         return self.mlp(torch.cat([target, detected], dim=1))
+
+
+def _view_encoder(
+    config: ImageEncoderConfig, in_chans: int, scale: Sequence[float]
+) -> ImageEncoder | CachedFeatureEncoder:
+    if config.cached is not None:
+        return CachedFeatureEncoder(config)
+    return ImageEncoder(config, in_chans, scale=scale)
 
 
 def compute_dtype(device: torch.device, default: torch.dtype) -> torch.dtype:
@@ -359,7 +416,8 @@ class ObservationEncoder(nn.Module):
 
     Reads ``rgb`` (N,3,H,W) uint8, ``depth`` (N,1,H,W) float metres, ``target`` (N,9) float and
     ``target_class`` (N,) int64, as far as the config enables them. With ``config.fused`` one
-    encoder, ``rgbd``, reads both views; else ``rgb`` and ``depth`` each have their own.
+    encoder, ``rgbd``, reads both views; else ``rgb`` and ``depth`` each have their own. A view
+    with a ``cached:<encoder>`` backbone is read as its (N,F) features under that key.
     """
 
     def __init__(self, config: ObservationConfig, embed_dim: int) -> None:
@@ -371,9 +429,9 @@ class ObservationEncoder(nn.Module):
             self.rgbd = ImageEncoder(config.rgb, 4, scale=rgb_scale + depth_scale)
         else:
             if config.rgb is not None:
-                self.rgb = ImageEncoder(config.rgb, 3, scale=rgb_scale)
+                self.rgb = _view_encoder(config.rgb, 3, rgb_scale)
             if config.depth is not None:
-                self.depth = ImageEncoder(config.depth, 1, scale=depth_scale)
+                self.depth = _view_encoder(config.depth, 1, depth_scale)
         self.target = None if config.target is None else TargetEncoder(config.target)
         parts = (config.rgb, None if config.fused else config.depth, config.target)
         width = sum(part.features for part in parts if part is not None)
@@ -390,19 +448,26 @@ class ObservationEncoder(nn.Module):
         return self.config.keys
 
     def forward(self, obs: Mapping[str, Tensor]) -> Tensor:
-        require_keys(obs, self.config.keys)
-        if self.config.rgb is not None:
-            _check("rgb", obs["rgb"], "(N,3,H,W)", 4, uint8=True)
-        if self.config.depth is not None:
-            _check("depth", obs["depth"], "(N,1,H,W)", 4, uint8=False)
+        config = self.config
+        require_keys(obs, config.keys)
         features = []
+        for modality, encoder, part in (
+            ("rgb", self.rgb, config.rgb),
+            ("depth", self.depth, config.depth),
+        ):
+            if isinstance(encoder, CachedFeatureEncoder):
+                _check(part.backbone, obs[part.backbone], "(N,F)", 2, uint8=False)
+                features.append(encoder(obs[part.backbone]))
+            elif part is not None:
+                channels, uint8 = (3, True) if modality == "rgb" else (1, False)
+                _check(modality, obs[modality], f"(N,{channels},H,W)", 4, uint8=uint8)
         views = (
             (self.rgbd, (obs.get("rgb"), obs.get("depth"))),
             (self.rgb, (obs.get("rgb"),)),
             (self.depth, (obs.get("depth"),)),
         )
         for encoder, inputs in views:
-            if encoder is not None:
+            if isinstance(encoder, ImageEncoder):
                 features.append(encoder(self._stack(inputs, encoder.config.image_size)))
         if self.target is not None:
             _check("target", obs["target"], "(N,9)", 2, uint8=False)

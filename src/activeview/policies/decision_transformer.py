@@ -11,16 +11,39 @@ import numpy as np
 import torch
 
 from activeview.data.bank import SceneBank
+from activeview.data.features import bank_features, cached_name
 from activeview.envs.batched import Info, Observation
 from activeview.models.decision_transformer import DecisionTransformer
 from activeview.policies.base import Seed
 from activeview.utils.errors import ConfigError
 
 
+class FeatureLookup:
+    """A view's cached features by pose index, for the ``cached:<encoder>`` keys of a model.
+
+    The env's observations hold pixels; a policy whose model reads cached features looks them
+    up at ``info["pose"]``, loaded once per scene bank (attached, or read from its dataset).
+    """
+
+    def __init__(self, keys: tuple[str, ...]) -> None:
+        self.names = {key: name for key in keys if (name := cached_name(key)) is not None}
+        self._bank: SceneBank | None = None
+        self._features: dict[str, np.ndarray] = {}
+
+    def reset(self, bank: SceneBank) -> None:
+        if self.names and bank is not self._bank:
+            self._features = {key: bank_features(bank, name) for key, name in self.names.items()}
+            self._bank = bank
+
+    def __call__(self, pose: np.ndarray) -> dict[str, torch.Tensor]:
+        return {key: torch.from_numpy(value[pose]) for key, value in self._features.items()}
+
+
 def observation_tensors(
     obs: Observation, target_class: torch.Tensor, keys: tuple[str, ...]
 ) -> dict[str, torch.Tensor]:
-    """The env's batched observation in the model's per-step layout (channels first)."""
+    """The env's batched observation in the model's per-step layout (channels first), without
+    the ``cached:`` keys (see :class:`FeatureLookup`)."""
     step: dict[str, torch.Tensor] = {}
     if "rgb" in keys:
         step["rgb"] = torch.from_numpy(obs["rgb"]).permute(0, 3, 1, 2)
@@ -54,6 +77,7 @@ class DecisionTransformerPolicy:
         self.target_return = target_return
         self.temperature = temperature
         self._history: dict[str, list[torch.Tensor]] = {}
+        self._features = FeatureLookup(self.keys)
         self._target_class = torch.zeros(0, dtype=torch.int64)
         self._generator = torch.Generator()
 
@@ -68,6 +92,7 @@ class DecisionTransformerPolicy:
             )
         # The target's class is the task the robot is given, not privileged state.
         self._target_class = torch.from_numpy(bank.target_class(pose, slot).astype(np.int64))
+        self._features.reset(bank)
         self._history = {key: [] for key in ("observation", "rtg", "action")}
         start = float(horizon if self.target_return is None else self.target_return)
         self._rtg = torch.full((len(pose),), start)
@@ -83,6 +108,7 @@ class DecisionTransformerPolicy:
             self._rtg = self._rtg - torch.from_numpy(info["score"]).float()
         device = next(self.model.parameters()).device
         observation = observation_tensors(obs, self._target_class, self.keys)
+        observation |= self._features(info["pose"])
         step = {
             # Each view is encoded once and its token reused while it stays in the context.
             "observation": self.model.encode({k: v.to(device) for k, v in observation.items()}),

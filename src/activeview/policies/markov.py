@@ -14,7 +14,7 @@ from activeview.data.bank import SceneBank
 from activeview.envs.batched import Info, Observation
 from activeview.models.q_network import TIMESTEP, QNetwork
 from activeview.policies.base import Seed
-from activeview.policies.decision_transformer import observation_tensors
+from activeview.policies.decision_transformer import FeatureLookup, observation_tensors
 from activeview.utils.errors import ConfigError
 
 
@@ -37,6 +37,7 @@ class MarkovPolicy:
         self.temperature = temperature
         self.epsilon = epsilon
         self._target_class: torch.Tensor | None = None
+        self._features = FeatureLookup(self.keys)
         self._generator = torch.Generator()
 
     def reset(
@@ -49,6 +50,7 @@ class MarkovPolicy:
                 f"{horizon} steps: evaluate with --horizon <= {trained}"
             )
         self._target_class = torch.from_numpy(bank.target_class(pose, slot).astype(np.int64))
+        self._features.reset(bank)
         sequence = np.random.SeedSequence(seed) if isinstance(seed, int) else seed
         self._generator = torch.Generator().manual_seed(int(sequence.generate_state(1)[0]))
 
@@ -57,6 +59,7 @@ class MarkovPolicy:
         if self._target_class is None:
             raise RuntimeError("call reset() before act()")
         step = observation_tensors(obs, self._target_class, self.keys)
+        step |= self._features(info["pose"])
         step[TIMESTEP] = torch.full_like(self._target_class, t)
         device = next(self.network.parameters()).device
         outputs = self.network({key: value.to(device) for key, value in step.items()})

@@ -20,6 +20,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, IterableDataset
 
 from activeview.data.bank import SceneBank
+from activeview.data.features import cached_name
 from activeview.data.loader import load_bank
 from activeview.data.storage import read_manifest
 from activeview.envs.episodes import select_episodes
@@ -33,6 +34,7 @@ from activeview.training.buffer import (
 )
 from activeview.training.collect import collect_trajectories
 from activeview.training.windows import (
+    IMAGE_KEYS,
     OBSERVATION_KEYS,
     check_observation_keys,
     check_window_starts,
@@ -184,7 +186,9 @@ class TrajectoryDataModule(L.LightningDataModule):
         context: steps per window, K (default 10).
         horizon: steps per episode, T (default 10).
         keys: observation keys in a batch, among ``rgb``, ``depth``, ``target``,
-            ``target_class`` (default all four; link it to the model's observation keys).
+            ``target_class`` and ``cached:<encoder>`` (a frozen encoder's features of each
+            view, computed into ``<dataset>/features/`` when missing or stale) (default the
+            first four; link it to the model's observation keys).
         max_depth: depth clipping in metres (default 10.0).
         batch_kind: ``windows`` (default: K-step context windows, the DT), ``transitions``
             (``batch_size`` single steps with their next observation, Q-learning and SAC) or
@@ -255,7 +259,14 @@ class TrajectoryDataModule(L.LightningDataModule):
         """
         if self.bank is not None:
             return
-        bank = load_bank(self.dataset, self.categories, splits=["train", "val"], images=True)
+        # Views only when the model reads pixels; cached features are computed on first use.
+        bank = load_bank(
+            self.dataset,
+            self.categories,
+            splits=["train", "val"],
+            images=bool(set(IMAGE_KEYS) & set(self.keys)),
+            features=[name for key in self.keys if (name := cached_name(key)) is not None],
+        )
         manifest = read_manifest(Path(self.dataset))
         self.world_hash = manifest["world_hash"]
         self.dataset_key = stable_hash(

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from activeview.data.bank import SceneBank
+from activeview.data.features import FEATURE_ENCODERS, attached_features, cached_name
 from activeview.envs.batched import TARGET_FIELDS, target_observation
 from activeview.training.buffer import Trajectories, returns_to_go
 
@@ -29,12 +30,27 @@ def check_window_starts(starts: str) -> None:
 
 
 def check_observation_keys(keys: Sequence[str]) -> None:
-    unknown = [key for key in keys if key not in OBSERVATION_KEYS]
+    """Keys are the env's observation parts or ``cached:<encoder>`` features of a view."""
+    unknown = [
+        key
+        for key in keys
+        if key not in OBSERVATION_KEYS and cached_name(key) not in FEATURE_ENCODERS
+    ]
     if unknown or len(set(keys)) != len(keys):
+        cached = ", ".join(f"cached:{name}" for name in FEATURE_ENCODERS)
         raise ValueError(
-            f"data.keys must be distinct names among {', '.join(OBSERVATION_KEYS)}, "
+            f"data.keys must be distinct names among {', '.join(OBSERVATION_KEYS)}, {cached}; "
             f"got {list(keys)}"
         )
+
+
+def cached_features(bank: SceneBank, pose: np.ndarray, keys: Sequence[str]) -> dict:
+    """``cached:<encoder>`` (N, F) float16 features of the views at ``pose``, per such key."""
+    return {
+        key: attached_features(bank, name)[pose]
+        for key in keys
+        if (name := cached_name(key)) is not None
+    }
 
 
 def sample_windows(
@@ -74,7 +90,8 @@ def gather_batch(
     Always ``rtg`` (B,K) float32, ``timestep`` (B,K) int64, ``action`` (B,K) int64 and ``mask``
     (B,K) bool (True = real step); per ``keys``: ``rgb`` (B,K,3,H,W) uint8, ``depth``
     (B,K,1,H,W) float16 metres clipped to ``max_depth``, ``target`` (B,K,9) float32 (the env's
-    ``TARGET_FIELDS``: detector box and score, visible box) and ``target_class`` (B,K) int64.
+    ``TARGET_FIELDS``: detector box and score, visible box), ``target_class`` (B,K) int64 and
+    ``cached:<encoder>`` (B,K,F) float16 (the bank's attached features of those views).
     Observation j of a window is the env's observation at the pose its step starts from.
     Windows that run past the horizon are left-padded: padded positions hold zeros everywhere
     and ``mask`` False.
@@ -122,6 +139,9 @@ def gather_batch(
         target_class = np.zeros((batch, context), dtype=np.int64)
         target_class[mask] = bank.target_class(pose, slot)
         out["target_class"] = target_class
+    for key, features in cached_features(bank, pose, keys).items():
+        out[key] = np.zeros((batch, context, features.shape[1]), dtype=features.dtype)
+        out[key][mask] = features
     return to_tensors(out, max_depth)
 
 
@@ -161,7 +181,7 @@ def gather_observations(
         out["target"] = target_observation(bank, pose, slot).astype(np.float32)
     if "target_class" in keys:
         out["target_class"] = bank.target_class(pose, slot).astype(np.int64)
-    return out
+    return out | cached_features(bank, pose, keys)
 
 
 def gather_transitions(
