@@ -31,7 +31,7 @@ from activeview.models.q_network import QNetwork, QNetworkConfig
 from activeview.policies.decision_transformer import DecisionTransformerPolicy
 from activeview.policies.markov import MarkovPolicy
 from activeview.training.collect import collect_trajectories
-from activeview.training.windows import gather_batch
+from activeview.training.windows import gather_batch, gather_transitions
 
 CACHED_KEYS = ("cached:detector", "cached:depth-grid", "target", "target_class")
 
@@ -130,6 +130,15 @@ def test_windows_carry_the_features_of_their_poses(dataset):
             values.numpy()[mask], encode(name, bank, pose), rtol=1e-2, atol=1e-2
         )
         assert not values.numpy()[~mask].any()  # padding stays zero
+    step = np.array([0, 4, 9, 9])
+    transitions = gather_transitions(bank, trajectories, traj, step, CACHED_KEYS, 10.0)
+    for key, poses in (
+        ("", trajectories.pose[traj, step]),
+        ("next_", trajectories.pose[traj, step + 1]),
+    ):
+        np.testing.assert_array_equal(
+            transitions[key + "cached:detector"].numpy(), bank.features["detector"][poses]
+        )
 
 
 def cached_observation() -> ObservationConfig:
