@@ -21,6 +21,7 @@ import fcntl
 import json
 import os
 import socket
+import sqlite3
 import subprocess
 import tempfile
 import urllib.error
@@ -56,6 +57,7 @@ from activeview.world.catalog import CATEGORIES
 
 EMBEDDED_DB = "mlflow.db"
 LOCK_SUFFIX = ".lock"  # mlflow.db.lock beside the database serialises creating its schema
+ROOT_RECORD = "store_root"  # beside the database: the artifact root its URIs were written for
 # Stores MLflow's client opens: SQLAlchemy databases (a driver may follow, postgresql+psycopg2),
 # tracking servers, file stores (only with MLFLOW_ALLOW_FILE_STORE=true) and Databricks.
 SUPPORTED_SCHEMES = (
@@ -175,7 +177,57 @@ def open_client(uri: str) -> MlflowClient:
         if database is None:
             return MlflowClient(uri)
         with store_lock(database):
-            return MlflowClient(uri)
+            relocate_artifacts(database)
+            client = MlflowClient(uri)
+            _root_record(database).write_text(_artifact_root(database) + "\n")
+            return client
+
+
+def relocate_artifacts(database: Path) -> int:
+    """Point an embedded store's artifact locations at its folder's place now; the rows changed.
+
+    MLflow records absolute artifact URIs (``file:///<root>/artifacts/<run>/...``), so a store
+    whose folder was moved or copied would still read and write the old place. The root they
+    were written for is kept beside the database (``store_root``); when it differs from the
+    current one, every artifact column of the store is rewritten, old prefix for new. Call it
+    under :func:`store_lock`.
+    """
+    record = _root_record(database)
+    if not database.is_file() or not record.is_file():
+        return 0
+    old, new = record.read_text().strip(), _artifact_root(database)
+    if old == new:
+        return 0
+    changed = 0
+    with sqlite3.connect(database) as connection:
+        for table, column in _artifact_columns(connection):
+            cursor = connection.execute(
+                f'UPDATE "{table}" SET "{column}" = ? || substr("{column}", ?) '
+                f'WHERE substr("{column}", 1, ?) = ?',
+                (new, len(old) + 1, len(old), old),
+            )
+            changed += cursor.rowcount
+    return changed
+
+
+def _artifact_columns(connection: sqlite3.Connection) -> list[tuple[str, str]]:
+    """(table, column) of every text column holding artifact locations (``artifact_*``)."""
+    query = "SELECT name FROM sqlite_master WHERE type = 'table'"
+    tables = [row[0] for row in connection.execute(query)]
+    return [
+        (table, column[1])
+        for table in tables
+        for column in connection.execute(f'PRAGMA table_info("{table}")')
+        if column[1].startswith("artifact_")
+    ]
+
+
+def _root_record(database: Path) -> Path:
+    return database.with_name(ROOT_RECORD)
+
+
+def _artifact_root(database: Path) -> str:
+    return (database.parent.resolve() / ARTIFACTS_DIR).as_uri()
 
 
 @contextmanager

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import shutil
 import socket
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -14,6 +16,7 @@ from pathlib import Path
 import pytest
 from matplotlib.figure import Figure
 from mlflow.tracking import MlflowClient
+from mlflow.tracking._tracking_service import utils as tracking_utils
 from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH
 
 from activeview import tracking
@@ -30,7 +33,9 @@ from activeview.tracking import (
     log_json,
     log_params,
     log_plot,
+    log_text,
     make_logger,
+    open_client,
     resolve_tracking_uri,
     run_tags,
 )
@@ -216,6 +221,31 @@ def test_logged_run_reads_back_exactly(
     }
     assert (run_dir / "figures" / "loss.png").read_bytes().startswith(b"\x89PNG")
     assert list(workdir.iterdir()) == []  # nothing written into the working directory
+
+
+def test_a_moved_store_reads_and_writes_its_artifacts_in_its_new_place(
+    mlflow_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    uri, artifacts = resolve_tracking_uri(TrackingConfig(root=str(mlflow_root)))
+    client = open_client(uri)
+    experiment = ensure_experiment(client, "moving", artifacts)
+    run_id = client.create_run(experiment).info.run_id
+    log_text((client, run_id), "before the move\n", "notes/before.txt")
+    client.set_terminated(run_id, "FINISHED")
+
+    moved = tmp_path / "elsewhere" / "mlruns"
+    shutil.move(mlflow_root, moved)
+    # A moved store is opened by a later process; MLflow caches each run's artifact place.
+    monkeypatch.setattr(tracking_utils, "_artifact_repos_cache", OrderedDict())
+    new_uri, new_artifacts = resolve_tracking_uri(TrackingConfig(root=str(moved)))
+    (run,) = find_runs(new_uri, "moving")
+    assert run.artifact_uri.startswith(new_artifacts) and run.artifacts == ("notes/before.txt",)
+    client = open_client(new_uri)
+    assert client.get_experiment(experiment).artifact_location.startswith(new_artifacts)
+    local = client.download_artifacts(run_id, "notes/before.txt", str(tmp_path))
+    assert Path(local).read_text() == "before the move\n"
+    log_text((client, run_id), "after\n", "notes/after.txt")
+    assert (moved / "artifacts" / run_id / "artifacts" / "notes" / "after.txt").is_file()
 
 
 def test_find_runs_returns_finished_runs_unless_asked(store: Path) -> None:
