@@ -7,7 +7,6 @@ callback; the subprocess ones (slow) signal a real ``activeview fit`` from outsi
 
 from __future__ import annotations
 
-import importlib
 import os
 import signal
 import socket
@@ -23,12 +22,11 @@ from mlflow.tracking import MlflowClient
 
 import activeview.cli.fit as fit_module
 from activeview.cli.main import main
+from activeview.study import launchers
 from activeview.study.presets import PlannedRun
 from activeview.tracking import HOST_TAG, PID_TAG, find_runs, mark_stale_runs
 from activeview.training.checkpoints import checkpoint_meta
 
-# The module, not the function of the same name that activeview.study exports.
-reproduce = importlib.import_module("activeview.study.reproduce")
 REPO = Path(__file__).resolve().parents[2]
 OLD_CHECKPOINT = Path(__file__).parents[1] / "fixtures" / "dt_tiny_v0.1.0.ckpt"
 
@@ -83,10 +81,10 @@ def test_reproduce_counts_a_stopped_fit_as_not_finished(tmp_path, monkeypatch) -
     # What a stopped `activeview fit` does to its parent: the stop line, then exit 143.
     line = "stopped: training stopped by SIGTERM at epoch 1, step 4: resume with --ckpt_path x"
     stopped_fit = [sys.executable, "-c", f"import sys; print({line!r}); sys.exit(143)"]
-    monkeypatch.setattr(reproduce, "fit_command_line", lambda run, store: stopped_fit)
+    monkeypatch.setattr(launchers, "fit_command_line", lambda run, store: stopped_fit)
     run = PlannedRun("dt-offline", "bathroom", 0, "target", config=Path("dt.yaml"))
-    store = reproduce.Store("sqlite:///unused", "exp", "0", tmp_path)
-    outcome = reproduce.run_fit_process(run, store, tmp_path, threads=1)
+    store = launchers.Store("sqlite:///unused", "exp", "0", tmp_path)
+    outcome = launchers.run_fit_process(run, store, tmp_path, threads=1)
     assert (outcome.status, outcome.reason) == ("failed", f"exit code 143: {line}")
 
 
