@@ -17,11 +17,10 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import os
 import tempfile
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,6 +56,7 @@ from activeview.tracking import (
     resolve_tracking_uri,
     run_tags,
 )
+from activeview.utils.environment import environment_variable
 
 RunKey = tuple[str, str, int, str]
 PROGRESS_BAR = "MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR"
@@ -224,18 +224,9 @@ def _download_report(
     return EvaluationReport.from_json(json.loads(Path(path).read_text())), ""
 
 
-@contextmanager
-def quiet_downloads() -> Iterator[None]:
+def quiet_downloads() -> AbstractContextManager[None]:
     """No MLflow progress bar per downloaded report (one line each, dozens of them)."""
-    before = os.environ.get(PROGRESS_BAR)
-    os.environ[PROGRESS_BAR] = "false"
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop(PROGRESS_BAR, None)
-        else:
-            os.environ[PROGRESS_BAR] = before
+    return environment_variable(PROGRESS_BAR, "false")
 
 
 def write_run_list(

@@ -27,6 +27,7 @@ from activeview.envs.batched import DEFAULT_HORIZON, DEFAULT_MAX_DEPTH, BatchedE
 from activeview.envs.episodes import select_episodes
 from activeview.training.buffer import Trajectories
 from activeview.training.collect import collect_trajectories
+from activeview.utils.environment import environment_variable
 from activeview.utils.errors import UserError
 
 if TYPE_CHECKING:
@@ -102,35 +103,31 @@ def export_minari(
     eval_spec = dataclasses.replace(env.spec, kwargs={**env.spec.kwargs, "split": "test"})
     replay = BatchedEnv(bank, horizon=horizon, max_depth=DEFAULT_MAX_DEPTH, images=images)
     buffers = _episode_buffers(replay, trajectories, chunk)
-    saved = os.environ.get(MINARI_ROOT_VARIABLE)
-    os.environ[MINARI_ROOT_VARIABLE] = str(root)  # Minari reads its root from there only
-    try:
-        with warnings.catch_warnings():
-            # Minari asks for an author, e-mail and code link, which an export cannot know.
-            warnings.filterwarnings("ignore", message=".*is set to None", category=UserWarning)
-            written = minari.create_dataset_from_buffers(
-                dataset_id,
-                next(buffers),
-                env=env,
-                eval_env=eval_spec,
-                algorithm_name=f"activeview-{policy}",
-                description=(
-                    f"{episodes} episodes of the {policy} policy on the training plans of "
-                    f"{dataset} ({category or 'all categories'}), horizon {horizon}, seed {seed}"
-                    + ("" if images else ", without images")
-                ),
-                jpeg_encoding=False,  # lossless: the views are the env's observations
-            )
-            for buffer in buffers:
-                written.update_dataset_from_buffer(buffer)
-    except BaseException:
-        shutil.rmtree(path, ignore_errors=True)
-        raise
-    finally:
-        if saved is None:
-            os.environ.pop(MINARI_ROOT_VARIABLE, None)
-        else:
-            os.environ[MINARI_ROOT_VARIABLE] = saved
+    # Minari reads its root from there only.
+    with environment_variable(MINARI_ROOT_VARIABLE, str(root)):
+        try:
+            with warnings.catch_warnings():
+                # Minari asks for an author, e-mail and code link, which an export cannot know.
+                warnings.filterwarnings("ignore", message=".*is set to None", category=UserWarning)
+                written = minari.create_dataset_from_buffers(
+                    dataset_id,
+                    next(buffers),
+                    env=env,
+                    eval_env=eval_spec,
+                    algorithm_name=f"activeview-{policy}",
+                    description=(
+                        f"{episodes} episodes of the {policy} policy on the training plans "
+                        f"of {dataset} ({category or 'all categories'}), horizon {horizon}, "
+                        f"seed {seed}"
+                        + ("" if images else ", without images")
+                    ),
+                    jpeg_encoding=False,  # lossless: the views are the env's observations
+                )
+                for buffer in buffers:
+                    written.update_dataset_from_buffer(buffer)
+        except BaseException:
+            shutil.rmtree(path, ignore_errors=True)
+            raise
     return MinariExport(
         dataset_id=dataset_id,
         path=path,
