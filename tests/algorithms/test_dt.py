@@ -16,6 +16,7 @@ from activeview.models.decision_transformer import DecisionTransformer, DTConfig
 from activeview.models.encoders import TARGET_FEATURES, ObservationConfig, TargetEncoderConfig
 from activeview.tracking import find_runs
 from activeview.training.checkpoints import load_checkpoint
+from activeview.utils.errors import ConfigError
 
 
 def target_only_module(**kwargs) -> DecisionTransformerModule:
@@ -56,6 +57,43 @@ def test_the_loss_is_cross_entropy_minus_lambda_entropy_on_real_steps(online, mo
     torch.testing.assert_close(loss.detach(), cross_entropy - lam * entropy)
     torch.testing.assert_close(logged["train/entropy"].detach(), entropy)
     assert {"train/loss", "train/cross_entropy", "train/accuracy"} <= set(logged)
+
+
+@pytest.mark.parametrize("beta", [0.5, 1.0])
+def test_teacher_labels_mix_the_buffers_action_with_the_softmax_of_the_oracles_values(
+    beta, monkeypatch
+):
+    module = target_only_module(entropy_weight=0.0, teacher_weight=beta, teacher_temperature=0.5)
+    monkeypatch.setattr(module, "log_dict", lambda metrics, **kwargs: None)
+    batch = window_batch()
+    batch["teacher_q"] = torch.rand(*batch["action"].shape, 7, generator=torch.Generator()) * 3
+    loss = module.training_step(batch, 0)
+
+    mask = batch["mask"]
+    with torch.no_grad():
+        log_probs = F.log_softmax(module.model(batch)[mask], dim=-1)
+    labels = (1 - beta) * F.one_hot(batch["action"][mask], 7) + beta * F.softmax(
+        batch["teacher_q"][mask] / 0.5, dim=-1
+    )
+    torch.testing.assert_close(loss.detach(), -(labels * log_probs).sum(-1).mean())
+
+
+def test_teacher_labels_without_the_teacher_in_the_batch_name_the_data_key():
+    module = target_only_module(teacher_weight=1.0)
+    with pytest.raises(ConfigError, match="set data.teacher: oracle"):
+        module.training_step(window_batch(), 0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"teacher_weight": 1.5}, "model.teacher_weight"),
+        ({"teacher_temperature": 0.0}, "model.teacher_temperature"),
+    ],
+)
+def test_bad_teacher_settings_are_refused_by_name(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        target_only_module(**kwargs)
 
 
 def test_the_learning_rate_warms_up_linearly_then_stays():

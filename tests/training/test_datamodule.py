@@ -82,6 +82,11 @@ def same_batches(a, b) -> bool:
         ({"categories": ["garage"]}, "data.categories: unknown category 'garage'"),
         ({"variance_floor": -1.0}, "data.variance_floor must be non-negative"),
         ({"max_depth": 0.0}, "data.max_depth must be positive"),
+        ({"teacher": "expert"}, "unknown data.teacher 'expert'"),
+        (
+            {"teacher": "oracle", "batch_kind": "transitions"},
+            "data.teacher labels context windows, not data.batch_kind='transitions'",
+        ),
     ],
 )
 def test_config_errors_are_raised_at_construction(overrides, message, tmp_path):

@@ -19,6 +19,7 @@ from activeview.models.decision_transformer import STEP_KEYS, DecisionTransforme
 from activeview.models.encoders import ObservationConfig
 from activeview.policies.decision_transformer import DecisionTransformerPolicy
 from activeview.training.policy_module import PolicyModule, TrainingDivergedError
+from activeview.utils.errors import ConfigError
 
 
 class DecisionTransformerModule(PolicyModule):
@@ -33,6 +34,12 @@ class DecisionTransformerModule(PolicyModule):
         entropy_weight: lambda of the offline loss CE - lambda * entropy (the paper: 0.1).
         online_entropy_weight: lambda in the online stage (Algorithm 1: plain CE, 0).
         target_return: first return-to-go at inference; null = the horizon T (the paper).
+        teacher_weight: beta, beyond the paper: the cross-entropy's target is ``(1 - beta)`` on
+            the buffer's action plus ``beta * softmax(Q* / teacher_temperature)``, the Oracle
+            teacher's soft labels (needs ``data.teacher: oracle``); 0 = the paper's labels.
+        teacher_temperature: softmax temperature of the teacher's labels, in units of return:
+            near 0 spreads the label over the optimal actions only, larger values also over
+            actions that are nearly as good.
         method: the method's name in reports and run tags.
         seed: seeds dropout per training step and the validation rollouts, so a resumed run
             is identical.
@@ -48,6 +55,8 @@ class DecisionTransformerModule(PolicyModule):
         entropy_weight: float = 0.1,
         online_entropy_weight: float = 0.0,
         target_return: float | None = None,
+        teacher_weight: float = 0.0,
+        teacher_temperature: float = 0.1,
         method: str = "dt",
         seed: int = 0,
     ) -> None:
@@ -58,6 +67,14 @@ class DecisionTransformerModule(PolicyModule):
         ):
             if value < 0:
                 raise ValueError(f"model.{name} (lambda) must be >= 0, got {value}")
+        if not 0.0 <= teacher_weight <= 1.0:
+            raise ValueError(
+                f"model.teacher_weight (beta) must lie in [0, 1], got {teacher_weight}"
+            )
+        if not teacher_temperature > 0:
+            raise ValueError(
+                f"model.teacher_temperature must be positive, got {teacher_temperature}"
+            )
         if learning_rate <= 0:
             raise ValueError(f"model.learning_rate must be positive, got {learning_rate}")
         if warmup_steps < 0:
@@ -90,7 +107,8 @@ class DecisionTransformerModule(PolicyModule):
         logits = self.model(batch)
         mask = batch["mask"]
         log_probs = F.log_softmax(logits[mask].float(), dim=-1)
-        cross_entropy = F.nll_loss(log_probs, batch["action"][mask])
+        labels = self.action_labels(batch, log_probs.shape[-1])
+        cross_entropy = -(labels * log_probs).sum(dim=-1).mean()
         entropy = -(log_probs.exp() * log_probs).sum(dim=-1).mean()
         loss = cross_entropy - self.entropy_lambda * entropy
         if not torch.isfinite(loss):
@@ -111,6 +129,22 @@ class DecisionTransformerModule(PolicyModule):
             batch_size=int(mask.shape[0]),
         )
         return loss
+
+    def action_labels(self, batch: dict[str, torch.Tensor], n_actions: int) -> torch.Tensor:
+        """(M, A) target distributions of the real steps: the buffer's actions, mixed with
+        the teacher's soft labels by ``teacher_weight``."""
+        mask = batch["mask"]
+        labels = F.one_hot(batch["action"][mask], n_actions).float()
+        beta = self.hparams.teacher_weight
+        if beta == 0:
+            return labels
+        if "teacher_q" not in batch:
+            raise ConfigError(
+                f"model.teacher_weight={beta} needs the teacher's action values in the batch: "
+                "set data.teacher: oracle"
+            )
+        teacher = F.softmax(batch["teacher_q"][mask].float() / self.hparams.teacher_temperature, -1)
+        return (1.0 - beta) * labels + beta * teacher
 
     def configure_optimizers(self) -> dict[str, Any]:
         groups = self.model.configure_param_groups(self.hparams.weight_decay)

@@ -16,25 +16,35 @@ from activeview.envs.batched import Info, Observation
 from activeview.policies.base import Seed
 
 
+def finite_horizon_q(next_state: np.ndarray, reward: np.ndarray, horizon: int) -> np.ndarray:
+    """Optimal action values ``(horizon, N, A)`` float64 by backward induction.
+
+    ``next_state (N, A)`` is the state each action reaches and ``reward (N,)`` is collected on
+    arriving at a state; ``q[t, s, a]`` is the best return of acting ``a`` in ``s`` at step
+    ``t`` (``horizon - t`` steps left) and optimally afterwards.
+    """
+    reward = reward.astype(np.float64)
+    value = np.zeros(next_state.shape[0])  # V_{t+1}, starting from V_T = 0
+    q = np.zeros((horizon, *next_state.shape))
+    for t in range(horizon - 1, -1, -1):
+        q_t = (reward + value)[next_state]
+        q[t] = q_t
+        value = q_t.max(axis=1)
+    return q
+
+
 def solve_finite_horizon(
     next_state: np.ndarray, reward: np.ndarray, horizon: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Optimal return ``(N,)`` from every state and optimal actions ``(horizon, N)`` int8.
 
-    ``next_state (N, A)`` is the state each action reaches and ``reward (N,)`` is collected on
-    arriving at a state. ``actions[t, s]`` is optimal at step ``t`` (``horizon - t`` steps
-    left). Ties go to the highest action index, so Stop wins over any move that reaches an
-    equally good outcome.
+    ``actions[t, s]`` is optimal at step ``t`` of :func:`finite_horizon_q`. Ties go to the
+    highest action index, so Stop wins over any move that reaches an equally good outcome.
     """
-    n_states, n_actions = next_state.shape
-    reward = reward.astype(np.float64)
-    value = np.zeros(n_states)  # V_{t+1}, starting from V_T = 0
-    actions = np.zeros((horizon, n_states), dtype=np.int8)
-    for t in range(horizon - 1, -1, -1):
-        q = (reward + value)[next_state]
-        actions[t] = n_actions - 1 - q[:, ::-1].argmax(axis=1)
-        value = q.max(axis=1)
-    return value, actions
+    q = finite_horizon_q(next_state, reward, horizon)
+    n_actions = next_state.shape[1]
+    actions = (n_actions - 1 - q[:, :, ::-1].argmax(axis=2)).astype(np.int8)
+    return q[0].max(axis=1), actions
 
 
 @dataclass(frozen=True)

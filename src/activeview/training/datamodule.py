@@ -33,6 +33,7 @@ from activeview.training.buffer import (
     trajectory_weights,
 )
 from activeview.training.collect import collect_trajectories
+from activeview.training.teacher import TEACHERS, OracleTeacher, oracle_teacher
 from activeview.training.windows import (
     IMAGE_KEYS,
     OBSERVATION_KEYS,
@@ -82,8 +83,10 @@ class WindowStream(IterableDataset):
         spec: WindowSpec,
         seed: int,
         position: Callable[[], tuple[int, int]],
+        teacher: OracleTeacher | None = None,
     ) -> None:
         self.bank = bank
+        self.teacher = teacher
         self.buffer = buffer
         self.steps = steps
         self.spec = spec
@@ -116,7 +119,14 @@ class WindowStream(IterableDataset):
             rng, weights, spec.batch_size, spec.context, trajectories.horizon, spec.window_starts
         )
         return gather_batch(
-            self.bank, trajectories, traj, start, spec.context, spec.keys, spec.max_depth
+            self.bank,
+            trajectories,
+            traj,
+            start,
+            spec.context,
+            spec.keys,
+            spec.max_depth,
+            self.teacher,
         )
 
 
@@ -196,6 +206,10 @@ class TrajectoryDataModule(L.LightningDataModule):
             to the model's ``batch_kind``.
         val_episodes: validation episodes, drawn once from the val split (default 200).
         val_batch_size: validation episode ids per batch (default 100).
+        teacher: ``None`` (default, the paper) or ``oracle`` (beyond the paper): every window
+            also carries ``teacher_q``, the Oracle's exact action values at each step's state,
+            for the DT's ``model.teacher_weight`` (soft labels on the buffer's states, the
+            student's own rollouts included: DAgger). Windows only.
         cache_dir: directory of cached offline buffers (default ``"data/buffers"``); ``None``
             disables the cache.
         seed: seed of the offline rollouts, the validation episodes and window sampling
@@ -221,6 +235,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         batch_kind: str = "windows",
         val_episodes: int = 200,
         val_batch_size: int = 100,
+        teacher: str | None = None,
         cache_dir: str | None = "data/buffers",
         seed: int = 0,
     ) -> None:
@@ -241,11 +256,13 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.batch_kind = batch_kind
         self.val_episodes = val_episodes
         self.val_batch_size = val_batch_size
+        self.teacher = teacher
         self.cache_dir = cache_dir
         self.seed = seed
         self._check_config(buffer_size)
         self.buffer = TrajectoryBuffer(buffer_size)
         self.bank: SceneBank | None = None
+        self.oracle_teacher: OracleTeacher | None = None
         self.train_episode_ids: np.ndarray | None = None
         self.val_episode_ids: np.ndarray | None = None
         self.dataset_key: str | None = None
@@ -300,6 +317,8 @@ class TrajectoryDataModule(L.LightningDataModule):
                     dataset_key=self.dataset_key,
                 )
             )
+        if self.teacher is not None:
+            self.oracle_teacher = oracle_teacher(bank, self.train_episode_ids, self.horizon)
         self.bank = bank
 
     def train_dataloader(self) -> DataLoader:
@@ -314,7 +333,8 @@ class TrajectoryDataModule(L.LightningDataModule):
             max_depth=self.max_depth,
         )
         args = (self._bank(), self.buffer, self.steps_per_epoch, spec, self.seed, self._position)
-        return DataLoader(STREAMS[self.batch_kind](*args), batch_size=None, num_workers=0)
+        stream = STREAMS[self.batch_kind](*args, teacher=self.oracle_teacher)
+        return DataLoader(stream, batch_size=None, num_workers=0)
 
     def val_dataloader(self) -> DataLoader:
         self._bank()  # the val episodes are drawn in setup
@@ -401,6 +421,16 @@ class TrajectoryDataModule(L.LightningDataModule):
             raise ValueError(
                 f"unknown data.batch_kind {self.batch_kind!r}: expected one of "
                 f"{', '.join(STREAMS)}"
+            )
+        if self.teacher is not None and self.teacher not in TEACHERS:
+            raise ValueError(
+                f"unknown data.teacher {self.teacher!r}: expected null or one of "
+                f"{', '.join(TEACHERS)}"
+            )
+        if self.teacher is not None and self.batch_kind != "windows":
+            raise ValueError(
+                f"data.teacher labels context windows, not data.batch_kind={self.batch_kind!r}: "
+                "set data.teacher: null for this method"
             )
         if not self.max_depth > 0:
             raise ValueError(f"data.max_depth must be positive, got {self.max_depth}")

@@ -16,6 +16,7 @@ from activeview.data.bank import SceneBank
 from activeview.data.features import FEATURE_ENCODERS, attached_features, cached_name
 from activeview.envs.batched import TARGET_FIELDS, target_observation
 from activeview.training.buffer import Trajectories, returns_to_go
+from activeview.training.teacher import OracleTeacher
 
 WINDOW_STARTS = ("full", "all")
 OBSERVATION_KEYS = ("rgb", "depth", "target", "target_class")
@@ -84,6 +85,7 @@ def gather_batch(
     context: int,
     keys: Sequence[str],
     max_depth: float,
+    teacher: OracleTeacher | None = None,
 ) -> dict[str, torch.Tensor]:
     """Steps ``start .. min(start + K, T) - 1`` of the trajectories ``traj`` as a batch of B.
 
@@ -91,7 +93,8 @@ def gather_batch(
     (B,K) bool (True = real step); per ``keys``: ``rgb`` (B,K,3,H,W) uint8, ``depth``
     (B,K,1,H,W) float16 metres clipped to ``max_depth``, ``target`` (B,K,9) float32 (the env's
     ``TARGET_FIELDS``: detector box and score, visible box), ``target_class`` (B,K) int64 and
-    ``cached:<encoder>`` (B,K,F) float16 (the bank's attached features of those views).
+    ``cached:<encoder>`` (B,K,F) float16 (the bank's attached features of those views); with a
+    ``teacher``, ``teacher_q`` (B,K,A) float32, its action values at each step's state.
     Observation j of a window is the env's observation at the pose its step starts from.
     Windows that run past the horizon are left-padded: padded positions hold zeros everywhere
     and ``mask`` False.
@@ -142,6 +145,10 @@ def gather_batch(
     for key, features in cached_features(bank, pose, keys).items():
         out[key] = np.zeros((batch, context, features.shape[1]), dtype=features.dtype)
         out[key][mask] = features
+    if teacher is not None:
+        values = teacher.action_values(pose, slot, step[mask])
+        out["teacher_q"] = np.zeros((batch, context, values.shape[1]), dtype=np.float32)
+        out["teacher_q"][mask] = values
     return to_tensors(out, max_depth)
 
 
