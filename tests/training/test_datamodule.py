@@ -83,6 +83,9 @@ def same_batches(a, b) -> bool:
         ({"variance_floor": -1.0}, "data.variance_floor must be non-negative"),
         ({"max_depth": 0.0}, "data.max_depth must be positive"),
         ({"teacher": "expert"}, "unknown data.teacher 'expert'"),
+        ({"behaviour": {"oracle": 0.5, "human": 0.5}}, "unknown data.behaviour 'human'"),
+        ({"behaviour": {"oracle": 0.5, "expert": 0.4}}, "shares must be non-negative and sum to 1"),
+        ({"behaviour_noise": 2.0}, r"data.behaviour_noise \(an epsilon\) must lie in \[0, 1\]"),
         (
             {"teacher": "oracle", "batch_kind": "transitions"},
             "data.teacher labels context windows, not data.batch_kind='transitions'",
@@ -120,6 +123,29 @@ def test_setup_exposes_the_bank_episodes_and_offline_buffer(datamodule, tiny_dat
     manifest = json.loads((tiny_dataset / "manifest.json").read_text())
     assert dm.world_hash == manifest["world_hash"] and len(dm.dataset_key) == 16
     assert dm.keys == ("rgb", "depth", "target", "target_class")
+
+
+def test_a_behaviour_mixture_fills_each_policys_share_of_the_buffer(fresh, datamodule):
+    dm = fresh(behaviour={"oracle": 0.25, "expert": 0.75}, behaviour_noise=0.5)
+    dm.setup("fit")
+    buffer = dm.buffer.trajectories
+    assert len(buffer) == 32
+    oracle, expert = buffer.take(slice(0, 8)), buffer.take(slice(8, None))
+    assert oracle.returns.mean() > datamodule.buffer.trajectories.returns.mean()
+    assert not np.array_equal(expert.action, datamodule.buffer.trajectories.action[:24])
+
+
+def test_behaviour_counts_split_the_buffer_by_largest_remainders():
+    assert datamodule_module.behaviour_counts([0.5, 0.5], 7) == [4, 3]
+    assert datamodule_module.behaviour_counts([0.2, 0.3, 0.5], 10) == [2, 3, 5]
+    assert sum(datamodule_module.behaviour_counts([1 / 3] * 3, 100)) == 100
+
+
+def test_the_oracle_teacher_covers_every_training_target(fresh):
+    dm = fresh(teacher="oracle")
+    batch = batches(dm)[0]
+    assert batch["teacher_q"].shape == (*batch["action"].shape, 7)
+    assert (batch["teacher_q"][batch["mask"]].amax(-1) > 0).any()
 
 
 def test_an_epoch_yields_steps_per_epoch_batches_of_the_model_format(datamodule):

@@ -23,6 +23,7 @@ from activeview.envs.batched import BatchedEnv
 from activeview.evaluation.evaluate import sample_episodes
 from activeview.evaluation.rollout import rollout
 from activeview.policies import make_policy
+from activeview.policies.noisy import NoisyPolicy
 from activeview.training.buffer import Trajectories
 from activeview.utils.config import stable_hash
 
@@ -37,19 +38,20 @@ def cache_path(
     n: int,
     horizon: int,
     seed: int,
+    noise: float = 0.0,
 ) -> Path:
     """``<cache_dir>/<policy>-<hash>.npz`` for a sorted episode pool."""
     pool_hash = hashlib.sha256(pool.astype(np.int64).tobytes()).hexdigest()[:16]
-    key = stable_hash(
-        {
-            "dataset": dataset_key,
-            "policy": policy_name,
-            "n": n,
-            "seed": seed,
-            "horizon": horizon,
-            "episodes": pool_hash,
-        }
-    )
+    identity = {
+        "dataset": dataset_key,
+        "policy": policy_name,
+        "n": n,
+        "seed": seed,
+        "horizon": horizon,
+        "episodes": pool_hash,
+    }
+    # Only noisy collections name their noise, so the caches of noiseless ones keep their names.
+    key = stable_hash(identity | ({"noise": noise} if noise else {}))
     return Path(cache_dir) / f"{policy_name}-{key}.npz"
 
 
@@ -62,22 +64,26 @@ def collect_trajectories(
     seed: int,
     cache_dir: Path | None,
     dataset_key: str,
+    noise: float = 0.0,
 ) -> Trajectories:
     """``n`` rollouts of ``make_policy(policy_name)`` from episodes of ``episode_ids``.
 
     Episodes are chosen by :func:`sample_episodes` (repeating when ``n`` exceeds the pool) and
     rolled out for ``horizon`` steps; selection and policy draw from seeds spawned from ``seed``.
+    ``noise`` > 0 makes the policy a :class:`NoisyPolicy` with that largest epsilon.
     With ``cache_dir`` the result is loaded from, or else saved to, its cache file.
     """
     pool = np.sort(np.asarray(episode_ids, dtype=np.int64))  # the pool's order must not matter
     path = None
     if cache_dir is not None:
-        path = cache_path(Path(cache_dir), dataset_key, policy_name, pool, n, horizon, seed)
+        path = cache_path(Path(cache_dir), dataset_key, policy_name, pool, n, horizon, seed, noise)
         if path.is_file():
             trajectories = _load(path, n, horizon)
             logger.info("loaded %d %s trajectories from %s", n, policy_name, path)
             return trajectories
     policy = make_policy(policy_name)
+    if noise:
+        policy = NoisyPolicy(policy, noise)
     selection_seed, policy_seed = np.random.SeedSequence(seed).spawn(2)
     ids = sample_episodes(pool, n, selection_seed)
     env = BatchedEnv(bank, horizon=horizon, images=False)

@@ -8,8 +8,9 @@ on. Validation yields batches of fixed val episode ids, which the LightningModul
 
 from __future__ import annotations
 
+import functools
 import logging
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -154,6 +155,14 @@ class EpisodeStream(WindowStream):
         return gather_episodes(self.bank, trajectories, traj, spec.keys, spec.max_depth)
 
 
+def behaviour_counts(shares: Sequence[float], n: int) -> list[int]:
+    """Trajectories per behaviour: ``n`` split by ``shares`` (largest remainders), summing to n."""
+    exact = np.asarray(shares, dtype=np.float64) * n
+    counts = np.floor(exact).astype(np.int64)
+    counts[np.argsort(counts - exact, kind="stable")[: n - counts.sum()]] += 1
+    return counts.tolist()
+
+
 STREAMS = {"windows": WindowStream, "transitions": TransitionStream, "episodes": EpisodeStream}
 
 
@@ -179,7 +188,12 @@ class TrajectoryDataModule(L.LightningDataModule):
         categories: room categories to train and validate on; ``None`` (default) = all the
             dataset's.
         behaviour: policy filling the offline buffer, ``random``, ``expert`` (default) or
-            ``oracle``.
+            ``oracle``; or, beyond the paper, a mixture ``{name: share}`` (e.g. ``{oracle: 0.5,
+            expert: 0.5}``): each policy fills its share of the buffer (shares sum to 1).
+        behaviour_noise: beyond the paper, the largest epsilon of a noisy behaviour: every
+            offline episode draws epsilon in ``[0, behaviour_noise]`` and replaces each action
+            by a random one with that probability, so returns from similar starts spread out
+            (default 0: the behaviour as it is).
         buffer_size: trajectories the buffer holds, the paper's N (default 2000). The offline
             buffer is N rollouts; online ones then replace the oldest.
         batch_size: windows per training batch (default 32).
@@ -220,7 +234,8 @@ class TrajectoryDataModule(L.LightningDataModule):
         self,
         dataset: str = "data/quickstart",
         categories: Sequence[str] | None = None,
-        behaviour: str = "expert",
+        behaviour: str | dict[str, float] = "expert",
+        behaviour_noise: float = 0.0,
         buffer_size: int = 2000,
         batch_size: int = 32,
         steps_per_epoch: int = 100,
@@ -242,7 +257,8 @@ class TrajectoryDataModule(L.LightningDataModule):
         super().__init__()
         self.dataset = dataset
         self.categories = None if categories is None else tuple(categories)
-        self.behaviour = behaviour
+        self.behaviour = dict(behaviour) if isinstance(behaviour, Mapping) else {behaviour: 1.0}
+        self.behaviour_noise = behaviour_noise
         self.batch_size = batch_size
         self.steps_per_epoch = steps_per_epoch
         self.sampler = sampler
@@ -305,21 +321,33 @@ class TrajectoryDataModule(L.LightningDataModule):
             self.val_episodes,
         )
         if len(self.buffer) == 0:
-            self.buffer.extend(
-                collect_trajectories(
-                    bank,
-                    self.behaviour,
-                    self.train_episode_ids,
-                    n=self.buffer.capacity,
-                    horizon=self.horizon,
-                    seed=self.seed,
-                    cache_dir=None if self.cache_dir is None else Path(self.cache_dir),
-                    dataset_key=self.dataset_key,
-                )
-            )
+            self.buffer.extend(self._collect_offline(bank))
         if self.teacher is not None:
             self.oracle_teacher = oracle_teacher(bank, self.train_episode_ids, self.horizon)
         self.bank = bank
+
+    def _collect_offline(self, bank: SceneBank) -> Trajectories:
+        """The offline buffer: each behaviour policy's share of N rollouts, in order."""
+        names = list(self.behaviour)
+        counts = behaviour_counts(list(self.behaviour.values()), self.buffer.capacity)
+        # One seed for a single behaviour, as before mixtures existed: its cache stays valid.
+        seeds = [self.seed] if len(names) == 1 else [self.seed + i for i in range(len(names))]
+        parts = [
+            collect_trajectories(
+                bank,
+                name,
+                self.train_episode_ids,
+                n=count,
+                horizon=self.horizon,
+                seed=seed,
+                cache_dir=None if self.cache_dir is None else Path(self.cache_dir),
+                dataset_key=self.dataset_key,
+                noise=self.behaviour_noise,
+            )
+            for name, count, seed in zip(names, counts, seeds, strict=True)
+            if count > 0
+        ]
+        return functools.reduce(Trajectories.concat, parts)
 
     def train_dataloader(self) -> DataLoader:
         spec = WindowSpec(
@@ -379,9 +407,20 @@ class TrajectoryDataModule(L.LightningDataModule):
                 category_index(name)
             except ValueError as error:
                 raise ValueError(f"data.categories: {error}") from None
-        if self.behaviour not in POLICIES:
+        unknown = [name for name in self.behaviour if name not in POLICIES]
+        if unknown:
             raise ValueError(
-                f"unknown data.behaviour {self.behaviour!r}: expected one of {', '.join(POLICIES)}"
+                f"unknown data.behaviour {unknown[0]!r}: expected one of {', '.join(POLICIES)} "
+                "or a mapping of them to shares"
+            )
+        shares = np.array(list(self.behaviour.values()), dtype=np.float64)
+        if (shares < 0).any() or not np.isclose(shares.sum(), 1.0):
+            raise ValueError(
+                f"data.behaviour shares must be non-negative and sum to 1, got {self.behaviour}"
+            )
+        if not 0.0 <= self.behaviour_noise <= 1.0:
+            raise ValueError(
+                f"data.behaviour_noise (an epsilon) must lie in [0, 1], got {self.behaviour_noise}"
             )
         positive = {
             "data.buffer_size": buffer_size,
@@ -419,8 +458,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         check_observation_keys(self.keys)
         if self.batch_kind not in STREAMS:
             raise ValueError(
-                f"unknown data.batch_kind {self.batch_kind!r}: expected one of "
-                f"{', '.join(STREAMS)}"
+                f"unknown data.batch_kind {self.batch_kind!r}: expected one of {', '.join(STREAMS)}"
             )
         if self.teacher is not None and self.teacher not in TEACHERS:
             raise ValueError(
