@@ -198,3 +198,16 @@ def _no_pixels(observe):
         return observe(self)
 
     return wrapped
+
+
+def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(dataset, tmp_path):
+    """quickstart_teacher.yaml as shipped: cached features, the Oracle's labels, DAgger online."""
+    args = [
+        "--config",
+        "configs/experiment/quickstart_teacher.yaml",
+        "--data.dataset",
+        str(dataset),
+    ]
+    args += ["--data.buffer_size", "64", "--data.val_episodes", "8", "--data.cache_dir", "null"]
+    args += ["--tracking.root", str(tmp_path / "mlruns"), "--trainer.fast_dev_run", "true"]
+    assert fit(args) is None
