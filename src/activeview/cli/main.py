@@ -6,7 +6,7 @@ import argparse
 import sys
 from functools import partial
 
-from activeview.cli import dataset, detector, evaluate, quickstart, reproduce
+from activeview.cli import ablation, dataset, detector, evaluate, quickstart, reproduce
 from activeview.utils.errors import UserError, describe_os_error
 
 
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Active object detection with Decision Transformers.",
     )
     commands = parser.add_subparsers(dest="command", required=True)
-    for module in (dataset, detector, evaluate, quickstart, reproduce):
+    for module in (dataset, detector, evaluate, quickstart, reproduce, ablation):
         module.add_arguments(commands)
     commands.add_parser(
         "fit",

@@ -1,0 +1,288 @@
+"""Lever ablations: named training recipes x seeds, each against the Expert on the same episodes.
+
+An ablation file (``configs/ablation/*.yaml``) names a dataset, seeds and one row per lever: an
+experiment config plus overrides. Every (row, seed) is one ``activeview fit`` in one MLflow
+experiment, named after the lever and seed. A run already FINISHED with the same configuration
+(its ``run_config`` tag, a hash of the config file and the arguments) is not run again, so an
+interrupted ablation resumes. The table is built from the runs' evaluation reports: one row
+per lever with the mean reward over seeds, its ratio to the Expert's on the very episodes the
+fits were evaluated on (a hierarchical bootstrap over seeds and episodes), per category, and
+the failure rate beside the Expert's.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from activeview.data import load_bank
+from activeview.evaluation.evaluate import evaluate
+from activeview.evaluation.report import EvaluationReport
+from activeview.evaluation.statistics import ratio_to_reference
+from activeview.study.launchers import LocalLauncher, Outcome, Store
+from activeview.study.presets import PlannedRun, fit_args, run_config_hash
+from activeview.study.results import BootstrapConfig, SeedSummary, Table
+from activeview.tracking import (
+    TrackingConfig,
+    check_reachable,
+    ensure_experiment,
+    find_runs,
+    mark_stale_runs,
+    open_client,
+    resolve_tracking_uri,
+)
+from activeview.utils.config import from_mapping, load_yaml
+from activeview.utils.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class LeverFile:
+    """One row: ``config`` (an experiment YAML) with ``overrides`` ``{fit key: value}``."""
+
+    config: str
+    overrides: dict[str, Any] = field(default_factory=dict)
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class AblationFile:
+    """An ablation YAML as written.
+
+    Args:
+        dataset: the interactive dataset every fit trains and is evaluated on.
+        experiment: the MLflow experiment of the fits.
+        tracking_root: the local MLflow store (and checkpoints) folder.
+        workers: fits run at once (each with cores / workers torch threads).
+        seeds: training seeds, one fit per lever each.
+        levers: row name -> :class:`LeverFile`, in table order.
+        bootstrap: the intervals of the ratios to the Expert.
+    """
+
+    dataset: str
+    experiment: str
+    levers: dict[str, LeverFile]
+    tracking_root: str = "mlruns"
+    workers: int = 1
+    seeds: tuple[int, ...] = (0, 1, 2)
+    bootstrap: BootstrapConfig = BootstrapConfig()
+
+
+def load_ablation(path: str | Path, dataset: Path | None = None) -> AblationFile:
+    """Read and check an ablation file; ``dataset`` replaces the file's."""
+    raw = load_yaml(path)
+    if dataset is not None:
+        raw["dataset"] = str(dataset)
+    spec = from_mapping(AblationFile, raw, f"ablation {path}: ")
+    if not spec.levers:
+        raise ConfigError(f"ablation {path}: levers is empty: name at least one row")
+    if spec.workers < 1 or not spec.seeds:
+        raise ConfigError(f"ablation {path}: workers must be >= 1 and seeds not empty")
+    for name, lever in spec.levers.items():
+        if not Path(lever.config).is_file():
+            raise ConfigError(
+                f"ablation {path}: levers.{name}.config {lever.config} does not exist"
+            )
+        fixed = {"seed_everything", "data.dataset", "tracking", "evaluation"} & set(lever.overrides)
+        if fixed:
+            raise ConfigError(
+                f"ablation {path}: levers.{name}.overrides sets {sorted(fixed)}, which the "
+                "ablation fixes for every row (dataset, seed, tracking, evaluation)"
+            )
+    return spec
+
+
+def plan_fits(spec: AblationFile) -> list[PlannedRun]:
+    """One fit per (lever, seed), rows first; ``method`` carries the lever's name."""
+    return [
+        PlannedRun(
+            method=name,
+            category="all",
+            seed=seed,
+            observation="as-configured",
+            config=Path(lever.config),
+            args=(
+                *fit_args(lever.overrides),
+                *("--seed_everything", str(seed)),
+                *("--data.dataset", spec.dataset),
+                *("--trainer.enable_progress_bar", "false"),
+            ),
+        )
+        for name, lever in spec.levers.items()
+        for seed in spec.seeds
+    ]
+
+
+def open_ablation_store(spec: AblationFile) -> Store:
+    root = Path(spec.tracking_root).resolve()
+    config = TrackingConfig(root=str(root), experiment=spec.experiment)
+    uri, artifact_location = resolve_tracking_uri(config)
+    check_reachable(uri, config.timeout_s)
+    client = open_client(uri)
+    experiment_id = ensure_experiment(client, spec.experiment, artifact_location)
+    mark_stale_runs(client, experiment_id)
+    return Store(uri, spec.experiment, experiment_id, root, f"ablation/{spec.experiment}")
+
+
+def finished_fits(store: Store, plan: Sequence[PlannedRun]) -> dict[str, str]:
+    """Run id of the latest FINISHED run per planned fit, matched by its configuration hash."""
+    wanted = {run_config_hash(run): run.label for run in plan}
+    done: dict[str, str] = {}
+    for record in find_runs(store.uri, store.experiment, finished_only=True):
+        label = wanted.get(record.tags.get("run_config", ""))
+        if label is not None:
+            done[label] = record.run_id
+    return done
+
+
+def run_ablation(
+    spec: AblationFile, out: Path, report: Callable[[str], None] = print
+) -> list[Outcome]:
+    """Run the fits the store does not hold yet, ``spec.workers`` at a time."""
+    store = open_ablation_store(spec)
+    plan = plan_fits(spec)
+    done = finished_fits(store, plan)
+    todo = [run for run in plan if run.label not in done]
+    report(f"{len(plan) - len(todo)} of {len(plan)} fits finished already; running {len(todo)}")
+    logs = (out / "logs").resolve()
+    logs.mkdir(parents=True, exist_ok=True)
+    outcomes = []
+    for outcome in LocalLauncher(spec.workers).launch(todo, store, logs):
+        report(f"{outcome.run.label}: {outcome.status} ({outcome.seconds:.0f}s) {outcome.reason}")
+        outcomes.append(outcome)
+    return outcomes
+
+
+def read_reports(spec: AblationFile) -> dict[str, list[EvaluationReport]]:
+    """Each lever's test reports (one per finished seed), from the store."""
+    store = open_ablation_store(spec)
+    plan = plan_fits(spec)
+    done = finished_fits(store, plan)
+    client = store.client
+    reports: dict[str, list[EvaluationReport]] = {name: [] for name in spec.levers}
+    for run in plan:
+        run_id = done.get(run.label)
+        if run_id is None:
+            continue
+        split = client.get_run(run_id).data.params.get("evaluation.split", "test")
+        text = client.download_artifacts(run_id, f"evaluation/{split}.json")
+        reports[run.method].append(EvaluationReport.from_json(json.loads(Path(text).read_text())))
+    return reports
+
+
+def expert_report(spec: AblationFile, like: EvaluationReport) -> EvaluationReport:
+    """The Expert on the episodes ``like`` was evaluated on (same split, count and seed)."""
+    bank = load_bank(spec.dataset, list(like.categories), splits=[like.split], images=False)
+    episodes = like.overall.episodes
+    return evaluate(bank, "expert", like.split, episodes, like.seed or 0, like.horizon)
+
+
+def episode_matrix(reports: Sequence[EvaluationReport], category: str | None) -> np.ndarray:
+    """(runs, episodes) rewards of one category (None: every episode), for the bootstrap."""
+    rows = [
+        np.concatenate(
+            [
+                np.asarray(metrics.episode_rewards, dtype=np.float64)
+                for name, metrics in report.categories.items()
+                if category is None or name == category
+            ]
+        )
+        for report in reports
+    ]
+    return np.stack(rows)
+
+
+def ablation_table(
+    spec: AblationFile, reports: Mapping[str, Sequence[EvaluationReport]], expert: EvaluationReport
+) -> Table:
+    """One row per lever: reward over seeds, x Expert with its interval, per category, failures."""
+    categories = tuple(expert.categories)
+    boot = spec.bootstrap
+    reference = episode_matrix([expert], None)
+    rows, records = [], []
+    for name, runs in reports.items():
+        if not runs:
+            rows.append((name, f"0/{len(spec.seeds)}", *("-",) * (4 + len(categories))))
+            continue
+        reward = SeedSummary(tuple(r.overall.reward_mean for r in runs), len(spec.seeds))
+        failure = SeedSummary(tuple(r.overall.failure_rate for r in runs), len(spec.seeds))
+        ratio = ratio_to_reference(
+            episode_matrix(runs, None), reference, "mean", boot.reps, boot.confidence, boot.seed
+        )
+        per_category = [
+            ratio_to_reference(
+                episode_matrix(runs, c),
+                episode_matrix([expert], c),
+                "mean",
+                boot.reps,
+                boot.confidence,
+                boot.seed,
+            )
+            for c in categories
+        ]
+        rows.append(
+            (
+                name,
+                f"{len(runs)}/{len(spec.seeds)}",
+                reward.format(),
+                f"{ratio.point:.2f} [{ratio.low:.2f}, {ratio.high:.2f}]",
+                *(f"{r.point:.2f} [{r.low:.2f}, {r.high:.2f}]" for r in per_category),
+                failure.format(digits=3),
+                f"{failure.mean / max(expert.overall.failure_rate, 1e-9):.2f}",
+            )
+        )
+        records.append(
+            {
+                "lever": name,
+                "seeds": len(runs),
+                "reward_mean": reward.mean,
+                "reward_std_over_seeds": reward.std,
+                "x_expert": ratio.point,
+                "x_expert_low": ratio.low,
+                "x_expert_high": ratio.high,
+                **{f"x_expert_{c}": r.point for c, r in zip(categories, per_category, strict=True)},
+                "failure_rate": failure.mean,
+                "failure_x_expert": failure.mean / max(expert.overall.failure_rate, 1e-9),
+            }
+        )
+    header = (
+        "lever",
+        "seeds",
+        "reward (mean ± sd over seeds)",
+        "x Expert [95 % CI]",
+        *(f"{c} x Expert" for c in categories),
+        "failure rate",
+        "failure x Expert",
+    )
+    notes = (
+        f"Expert on the same {expert.overall.episodes} {expert.split} episodes: reward "
+        f"{expert.overall.reward_mean:.2f}, failure rate {expert.overall.failure_rate:.3f}.",
+        f"Intervals: {boot.confidence:.0%} hierarchical bootstrap over seeds and episodes "
+        f"({boot.reps} resamples), the Expert resampled independently.",
+        *(f"{name}: {lever.note}" for name, lever in spec.levers.items() if lever.note),
+    )
+    return Table(
+        "ablation",
+        f"Lever ablation ({spec.experiment})",
+        header,
+        tuple(rows),
+        tuple(records),
+        notes,
+    )
+
+
+def write_ablation(spec: AblationFile, out: Path) -> Table | None:
+    """Write ``ablation.md`` and ``ablation.csv`` under ``out``; None before any fit finished."""
+    reports = read_reports(spec)
+    first = next((runs[0] for runs in reports.values() if runs), None)
+    if first is None:
+        return None
+    table = ablation_table(spec, reports, expert_report(spec, first))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "ablation.md").write_text(table.markdown())
+    (out / "ablation.csv").write_text(table.csv())
+    return table
