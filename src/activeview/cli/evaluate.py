@@ -3,14 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
 
 from activeview.data import load_bank
-from activeview.data.storage import read_manifest
 from activeview.envs import DEFAULT_HORIZON, BatchedEnv, select_episodes
+from activeview.envs.episodes import (
+    DEFAULT_HELDOUT_FRACTION,
+    EVALUATION_SPLITS,
+    HELDOUT_SPLIT,
+    check_heldout_fraction,
+    stored_split,
+)
 from activeview.evaluation.evaluate import evaluate, format_table
 from activeview.evaluation.figures import plot_episode, plot_reward_map
 from activeview.evaluation.report import EvaluationReport
@@ -19,6 +27,8 @@ from activeview.policies import POLICIES, make_policy
 from activeview.utils.errors import ConfigError
 from activeview.world.catalog import CATEGORIES
 from activeview.world.config import SPLITS
+
+logger = logging.getLogger(__name__)
 
 
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
@@ -31,13 +41,26 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
         required=True,
         help=f"one of {', '.join(POLICIES)}, or a checkpoint (.ckpt) written by activeview fit",
     )
-    ev.add_argument("--split", default="test", choices=SPLITS)
+    ev.add_argument(
+        "--split",
+        default="test",
+        choices=EVALUATION_SPLITS,
+        help="test: the unseen floor plans (default); train-heldout: the training plans from "
+        "start poses no training trajectory started from (the paper's protocol)",
+    )
+    ev.add_argument(
+        "--heldout-fraction",
+        type=float,
+        default=None,
+        help="share of the training plans' start poses held out (train / train-heldout); "
+        f"default: the checkpoint's data.heldout_fraction, else {DEFAULT_HELDOUT_FRACTION}",
+    )
     ev.add_argument(
         "--category",
         nargs="+",
         default=None,
         choices=CATEGORIES,
-        help="room categories (default: all in the dataset)",
+        help="room categories (default: a checkpoint's, else all in the dataset)",
     )
     ev.add_argument("--episodes", type=int, default=1000)
     ev.add_argument("--seed", type=int, default=0)
@@ -70,12 +93,24 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
+    if args.heldout_fraction is not None:
+        check_heldout_fraction(args.heldout_fraction, "--heldout-fraction")
     if is_checkpoint(args.policy):
         report = checkpoint_report(args)
     else:
         make_policy(args.policy)  # an unknown name fails before the dataset is read
-        bank = load_bank(args.dataset, args.category, splits=[args.split], images=False)
-        report = evaluate(bank, args.policy, args.split, args.episodes, args.seed, args.horizon)
+        split = stored_split(args.split)
+        bank = load_bank(args.dataset, args.category, splits=[split], images=False)
+        fraction = args.heldout_fraction
+        report = evaluate(
+            bank,
+            args.policy,
+            args.split,
+            args.episodes,
+            args.seed,
+            args.horizon,
+            DEFAULT_HELDOUT_FRACTION if fraction is None else fraction,
+        )
     print(format_table(report))
     if args.json is not None:
         write_json(args.json, report.to_json())
@@ -88,16 +123,45 @@ def is_checkpoint(policy: str) -> bool:
 
 
 def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
-    """The report of the policy in checkpoint ``args.policy``, refused for another world."""
+    """The report of the policy in checkpoint ``args.policy`` on its trained categories,
+    refused for a world whose observations differ; on a compatible world other than its own,
+    the report records the transfer."""
     # Lightning and torch load only for learned policies: they take seconds to import.
-    from activeview.training.checkpoints import load_module
+    from activeview.training.checkpoints import (
+        World,
+        checkpoint_meta,
+        load_module,
+        transfer_record,
+    )
     from activeview.training.policy_module import evaluate_module
 
-    module = load_module(args.policy, read_manifest(args.dataset)["world_hash"])
-    bank = load_bank(args.dataset, args.category, splits=[args.split], images=module.images)
-    return evaluate_module(
-        module, bank, module.hparams.method, args.split, args.episodes, args.seed, args.horizon
+    world = World.of(args.dataset)
+    meta = checkpoint_meta(args.policy)
+    module = load_module(args.policy, world)
+    fraction = args.heldout_fraction
+    if fraction is None:
+        fraction = meta.get("heldout_fraction", DEFAULT_HELDOUT_FRACTION)
+        if "heldout_fraction" not in meta and args.split == HELDOUT_SPLIT:
+            logger.warning(
+                "%s predates held-out training starts: it may have trained from the %s starts",
+                args.policy,
+                HELDOUT_SPLIT,
+            )
+    categories = args.category or meta.get("categories")
+    bank = load_bank(
+        args.dataset, categories, splits=[stored_split(args.split)], images=module.images
     )
+    report = evaluate_module(
+        module,
+        bank,
+        module.hparams.method,
+        args.split,
+        args.episodes,
+        args.seed,
+        args.horizon,
+        fraction,
+    )
+    return dataclasses.replace(report, transfer=transfer_record(meta, world))
 
 
 def write_json(path: Path, content: dict) -> None:

@@ -42,7 +42,7 @@ from activeview.tracking import (
 )
 from activeview.training.checkpoints import LAST_CHECKPOINT, checkpoint_callbacks, resume_meta
 from activeview.training.datamodule import TrajectoryDataModule
-from activeview.training.fit import EvaluationConfig, FitResult, run_fit
+from activeview.training.fit import EvaluationConfig, FitResult, check_heldout_starts, run_fit
 from activeview.training.online import OnlineConfig, OnlineFinetuning
 from activeview.training.signals import StopOnSignal
 from activeview.utils.errors import ConfigError
@@ -92,6 +92,7 @@ class ActiveViewCLI(LightningCLI):
         if trainer_config.get("fast_dev_run"):
             # A smoke test: Lightning turns logging and checkpointing off, so record no run.
             return self.trainer_class(**trainer_config | {"logger": False, "callbacks": callbacks})
+        check_heldout_starts(self.datamodule, config.evaluation)
         logger = make_logger(
             config.tracking,
             run_tags(

@@ -9,7 +9,7 @@ import numpy as np
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import DEFAULT_HORIZON, DEFAULT_MAX_DEPTH, BatchedEnv
-from activeview.envs.episodes import select_episodes
+from activeview.envs.episodes import DEFAULT_HELDOUT_FRACTION, HELDOUT_SPLIT, select_episodes
 from activeview.evaluation.report import EvaluationReport, summarize
 from activeview.evaluation.rollout import rollout
 from activeview.policies import make_policy
@@ -41,10 +41,18 @@ def evaluate(
     episodes: int,
     seed: int,
     horizon: int = DEFAULT_HORIZON,
+    heldout_fraction: float = DEFAULT_HELDOUT_FRACTION,
 ) -> EvaluationReport:
     """:func:`evaluate_policy` of the reference policy ``make_policy(policy_name)``."""
     return evaluate_policy(
-        bank, make_policy(policy_name), policy_name, split, episodes, seed, horizon
+        bank,
+        make_policy(policy_name),
+        policy_name,
+        split,
+        episodes,
+        seed,
+        horizon,
+        heldout_fraction=heldout_fraction,
     )
 
 
@@ -58,26 +66,32 @@ def evaluate_policy(
     horizon: int = DEFAULT_HORIZON,
     images: bool = False,
     max_depth: float = DEFAULT_MAX_DEPTH,
+    heldout_fraction: float = DEFAULT_HELDOUT_FRACTION,
 ) -> EvaluationReport:
     """Roll ``policy`` out on ``episodes`` episodes of ``split`` (all the bank's categories,
     chosen by :func:`sample_episodes`) and return :func:`summarize`'s report with the episode
-    pool size and seed added. ``images`` feeds RGB and depth (learned policies need them)."""
-    pool = select_episodes(bank, split=split)
+    pool size and seed added. ``images`` feeds RGB and depth (learned policies need them);
+    ``heldout_fraction`` splits the training plans' starts into ``train`` and
+    ``train-heldout``."""
+    pool = select_episodes(bank, split=split, heldout_fraction=heldout_fraction)
     selection_seed, policy_seed = np.random.SeedSequence(seed).spawn(2)
     ids = sample_episodes(pool, episodes, selection_seed)
     env = BatchedEnv(bank, horizon=horizon, max_depth=max_depth, images=images)
     report = summarize(bank, rollout(policy, env, ids, policy_seed), name, split)
-    return dataclasses.replace(report, seed=seed, episodes_available=int(pool.size))
+    held = heldout_fraction if split in ("train", HELDOUT_SPLIT) else None
+    return dataclasses.replace(
+        report, seed=seed, episodes_available=int(pool.size), heldout_fraction=held
+    )
 
 
 def format_table(report: EvaluationReport) -> str:
     """A plain-text table of a report: one row per category, then the overall row."""
     header = f"{'category':<12} {'episodes':>8} {'reward':>13} {'recall':>7} {'precision':>9} "
     header += f"{'failure':>7}"
-    rows = [
-        f"policy {report.policy}, split {report.split}, horizon {report.horizon}",
-        header,
-    ]
+    title = f"policy {report.policy}, split {report.split}, horizon {report.horizon}"
+    if report.transfer:
+        title += f", transfer test from world {report.transfer['checkpoint_world']['world_hash']}"
+    rows = [title, header]
     for name, m in [*report.categories.items(), ("overall", report.overall)]:
         reward = f"{m.reward_mean:.2f} ± {m.reward_std:.2f}"
         rows.append(

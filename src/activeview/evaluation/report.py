@@ -26,7 +26,10 @@ class EvaluationReport:
     """Metrics of ``policy`` on episodes of ``split``, per category present and overall.
 
     ``seed`` and ``episodes_available`` (the split's episode pool) are set by an evaluation of
-    sampled episodes; ``checkpoint`` names the file a trained policy came from.
+    sampled episodes; ``heldout_fraction`` by one of ``train`` or ``train-heldout`` (the share
+    of training starts held out); ``checkpoint`` names the file a trained policy came from,
+    and ``transfer`` the checkpoint's world and the evaluated one when they differ (a transfer
+    test, :func:`activeview.training.checkpoints.transfer_record`).
     """
 
     policy: str
@@ -37,6 +40,8 @@ class EvaluationReport:
     seed: int | None = None
     episodes_available: int | None = None
     checkpoint: str | None = None
+    heldout_fraction: float | None = None
+    transfer: dict[str, Any] | None = None
 
     def metrics(self, prefix: str, per_category: bool = True) -> dict[str, float]:
         """Every scalar metric as ``<prefix>/<metric>``, and ``<prefix>/<category>/<metric>``."""
@@ -66,6 +71,8 @@ class EvaluationReport:
             seed=data.get("seed"),
             episodes_available=data.get("episodes_available"),
             checkpoint=data.get("checkpoint"),
+            heldout_fraction=data.get("heldout_fraction"),
+            transfer=data.get("transfer"),
         )
 
 

@@ -23,7 +23,13 @@ from activeview.data.bank import SceneBank
 from activeview.data.features import cached_name
 from activeview.data.loader import load_bank
 from activeview.data.storage import read_manifest
-from activeview.envs.episodes import select_episodes
+from activeview.envs.episodes import (
+    DEFAULT_HELDOUT_FRACTION,
+    HELDOUT_SPLIT,
+    check_heldout_fraction,
+    episode_ids,
+    select_episodes,
+)
 from activeview.evaluation.evaluate import sample_episodes
 from activeview.policies import POLICIES
 from activeview.training.buffer import (
@@ -194,6 +200,10 @@ class TrajectoryDataModule(L.LightningDataModule):
             (``batch_size`` single steps with their next observation, Q-learning and SAC) or
             ``episodes`` (``batch_size`` whole trajectories with rewards, REINFORCE); link it
             to the model's ``batch_kind``.
+        heldout_fraction: share of each training plan's start poses held out for the paper's
+            evaluation protocol (split ``train-heldout``), decided per pose by a stable hash
+            (:mod:`activeview.envs.episodes`); neither the offline buffer nor the online
+            rollouts ever start from them (default 0.2; 0 trains from every start).
         val_episodes: validation episodes, drawn once from the val split (default 200).
         val_batch_size: validation episode ids per batch (default 100).
         cache_dir: directory of cached offline buffers (default ``"data/buffers"``); ``None``
@@ -219,6 +229,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         keys: Sequence[str] = OBSERVATION_KEYS,
         max_depth: float = 10.0,
         batch_kind: str = "windows",
+        heldout_fraction: float = DEFAULT_HELDOUT_FRACTION,
         val_episodes: int = 200,
         val_batch_size: int = 100,
         cache_dir: str | None = "data/buffers",
@@ -239,6 +250,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.keys = tuple(keys)
         self.max_depth = max_depth
         self.batch_kind = batch_kind
+        self.heldout_fraction = heldout_fraction
         self.val_episodes = val_episodes
         self.val_batch_size = val_batch_size
         self.cache_dir = cache_dir
@@ -247,6 +259,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.buffer = TrajectoryBuffer(buffer_size)
         self.bank: SceneBank | None = None
         self.train_episode_ids: np.ndarray | None = None
+        self.heldout_episode_ids: np.ndarray | None = None
         self.val_episode_ids: np.ndarray | None = None
         self.dataset_key: str | None = None
         self.world_hash: str | None = None
@@ -274,16 +287,24 @@ class TrajectoryDataModule(L.LightningDataModule):
                 "world_hash": manifest["world_hash"],
                 "detector_checksum": manifest["detector_checksum"],
                 "categories": sorted(self.categories or manifest["world"]["categories"]),
+                "heldout_fraction": self.heldout_fraction,
             }
         )
         self._check_restored_key()
-        self.train_episode_ids = select_episodes(bank, self.categories, "train")
+        # Training starts exclude the held-out ones: collection and online rollouts use these.
+        self.train_episode_ids = select_episodes(
+            bank, self.categories, "train", self.heldout_fraction
+        )
+        self.heldout_episode_ids = episode_ids(
+            bank, self.categories, HELDOUT_SPLIT, self.heldout_fraction
+        )
         val_pool = select_episodes(bank, self.categories, "val")
         self.val_episode_ids = sample_episodes(val_pool, self.val_episodes, self.seed)
         logger.info(
-            "%s: %d train episodes, %d val episodes (%d drawn for validation)",
+            "%s: %d train episodes (%d more held out), %d val episodes (%d drawn for validation)",
             self.dataset,
             self.train_episode_ids.size,
+            self.heldout_episode_ids.size,
             val_pool.size,
             self.val_episodes,
         )
@@ -406,6 +427,7 @@ class TrajectoryDataModule(L.LightningDataModule):
             raise ValueError(f"data.max_depth must be positive, got {self.max_depth}")
         if self.seed < 0:
             raise ValueError(f"data.seed must be non-negative, got {self.seed}")
+        check_heldout_fraction(self.heldout_fraction)
 
     def _check_restored_key(self) -> None:
         if self._restored_key is not None and self._restored_key != self.dataset_key:

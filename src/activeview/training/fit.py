@@ -3,13 +3,15 @@
 ``activeview fit`` (:mod:`activeview.cli.fit`) builds the trainer, the module and the data module
 from an experiment YAML; :func:`run_fit` trains them, logs the checkpoints to the MLflow run and,
 with an ``evaluation:`` block, evaluates the best checkpoint (and the one that left the offline
-stage) on the held-out plans, logging each report, its metrics and two figures.
+stage) under both protocols: the headline split (the unseen test floor plans) and the paper's
+``train-heldout`` (the training plans, from start poses no training trajectory started from),
+logging each report, its metrics and figures.
 """
 
 from __future__ import annotations
 
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 
@@ -21,6 +23,7 @@ from lightning.pytorch.utilities.exceptions import SIGTERMException
 from activeview.data import load_bank
 from activeview.data.bank import SceneBank
 from activeview.envs import BatchedEnv, select_episodes
+from activeview.envs.episodes import EVALUATION_SPLITS, HELDOUT_SPLIT, stored_split
 from activeview.evaluation.evaluate import format_table
 from activeview.evaluation.figures import plot_episode, plot_reward_histograms
 from activeview.evaluation.report import EvaluationReport
@@ -31,7 +34,7 @@ from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.online import OFFLINE_CHECKPOINT
 from activeview.training.policy_module import PolicyModule, evaluate_module
 from activeview.training.signals import TrainingStopped, stop_callback, stopped
-from activeview.world.config import SPLITS
+from activeview.utils.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -39,23 +42,40 @@ class EvaluationConfig:
     """Evaluation of the best checkpoint once training ends (the ``evaluation:`` block).
 
     Args:
-        split: the floor plans to evaluate on (the paper: the held-out test plans).
-        episodes: episodes drawn from the split (repeating when the split has fewer).
+        split: the headline protocol: ``test`` (default, the unseen floor plans), ``val``,
+            ``train`` or ``train-heldout``.
+        heldout: also evaluate the paper's protocol, ``train-heldout`` (the training plans'
+            held-out start poses, ``data.heldout_fraction``), with the same episodes and seed,
+            logged as ``train_heldout/...`` (default true).
+        episodes: episodes drawn from each split (repeating when the split has fewer).
         seed: seeds the episode choice.
         offline_stage: also evaluate the model that left the offline stage (``offline.ckpt``
             of an online run, e.g. DT-Offline for DT-Online-Expert), logged as ``<split>_offline``.
     """
 
     split: str = "test"
+    heldout: bool = True
     episodes: int = 1000
     seed: int = 0
     offline_stage: bool = True
 
     def __post_init__(self) -> None:
-        if self.split not in SPLITS:
-            raise ValueError(f"evaluation.split must be one of {', '.join(SPLITS)}")
+        if self.split not in EVALUATION_SPLITS:
+            raise ValueError(f"evaluation.split must be one of {', '.join(EVALUATION_SPLITS)}")
         if self.episodes < 1:
             raise ValueError(f"evaluation.episodes must be >= 1, got {self.episodes}")
+
+    @property
+    def splits(self) -> tuple[str, ...]:
+        """The splits evaluated, the headline first."""
+        extra = self.heldout and self.split != HELDOUT_SPLIT
+        return (self.split, HELDOUT_SPLIT) if extra else (self.split,)
+
+
+def metric_key(split: str, stage: str = "") -> str:
+    """The metric prefix and artifact stem of an evaluation (``train_heldout_offline``)."""
+    key = split.replace("-", "_")
+    return f"{key}_{stage}" if stage else key
 
 
 @dataclass(frozen=True)
@@ -63,7 +83,8 @@ class FitResult:
     """What a finished ``activeview fit`` produced (on rank 0).
 
     ``offline_checkpoint`` is the model that left the offline stage (None without an online
-    stage); the two reports are their evaluations (None without an ``evaluation`` block).
+    stage); the two reports are their evaluations on the headline split (None without an
+    ``evaluation`` block), and ``reports`` every evaluation by its :func:`metric_key`.
     """
 
     run_id: str
@@ -71,6 +92,7 @@ class FitResult:
     offline_checkpoint: Path | None
     report: EvaluationReport | None
     offline_report: EvaluationReport | None
+    reports: dict[str, EvaluationReport] = field(default_factory=dict)
 
 
 def run_fit(
@@ -111,18 +133,52 @@ def run_fit(
         best = directory / LAST_CHECKPOINT
     if log_model:
         log_network(logger, load_module(best, datamodule.world_hash), datamodule)
-    report = offline_report = None
+    reports: dict[str, EvaluationReport] = {}
     if evaluation is not None:
-        # With views always: the trajectory strip shows them, whatever the policy reads.
-        bank = load_bank(datamodule.dataset, datamodule.categories, [evaluation.split])
-        report = evaluate_and_log(best, bank, datamodule.world_hash, evaluation, logger)
-        print(format_table(report))
+        stages = [(best, "")]
         if offline is not None and evaluation.offline_stage:
-            offline_report = evaluate_and_log(
-                offline, bank, datamodule.world_hash, evaluation, logger, stage="offline"
-            )
-            print(format_table(offline_report))
-    return FitResult(logger.run_id, best, offline, report, offline_report)
+            stages.append((offline, "offline"))
+        for split in evaluation.splits:
+            bank = evaluation_bank(datamodule, split)
+            for path, stage in stages:
+                report = evaluate_and_log(path, bank, datamodule, split, evaluation, logger, stage)
+                reports[metric_key(split, stage)] = report
+                print(format_table(report))
+    headline = metric_key(evaluation.split) if evaluation is not None else ""
+    return FitResult(
+        logger.run_id,
+        best,
+        offline,
+        reports.get(headline),
+        reports.get(metric_key(headline, "offline")),
+        reports,
+    )
+
+
+def check_heldout_starts(
+    datamodule: TrajectoryDataModule, evaluation: EvaluationConfig | None
+) -> None:
+    """Refuse, before training, a run whose final evaluation would find no held-out start."""
+    if evaluation is None or HELDOUT_SPLIT not in evaluation.splits:
+        return
+    datamodule.setup("fit")  # what fit does first; its later call does nothing
+    if datamodule.heldout_episode_ids.size == 0:
+        raise ConfigError(
+            f"data.heldout_fraction {datamodule.heldout_fraction} holds out no start pose of "
+            f"{datamodule.dataset}'s training plans, which evaluation.heldout evaluates: raise "
+            "data.heldout_fraction or set evaluation.heldout false"
+        )
+
+
+def evaluation_bank(datamodule: TrajectoryDataModule, split: str) -> SceneBank:
+    """The bank to evaluate ``split`` on, of the trained categories.
+
+    The training plans are the data module's bank already (with what the policy reads); other
+    splits are loaded with views always, for the trajectory strip, whatever the policy reads.
+    """
+    if stored_split(split) == "train":
+        return datamodule.bank
+    return load_bank(datamodule.dataset, datamodule.categories, [split])
 
 
 def log_network(
@@ -146,26 +202,33 @@ def log_network(
 def evaluate_and_log(
     path: Path,
     bank: SceneBank,
-    world_hash: str,
+    datamodule: TrajectoryDataModule,
+    split: str,
     config: EvaluationConfig,
     logger: MLFlowLogger,
     stage: str = "",
 ) -> EvaluationReport:
-    """Evaluate the checkpoint at ``path`` on ``config.split`` of ``bank``; log report, figures.
+    """Evaluate the checkpoint at ``path`` on ``split`` of ``bank``; log report, figures (the
+    trajectory strip where ``bank`` has views).
 
     A ``stage`` (e.g. "offline") names a checkpoint other than the run's best one: its policy
     name, artifacts and metrics carry it as a suffix (``test_offline/reward_mean``).
     """
-    module = load_module(path, world_hash)
+    module = load_module(path, datamodule.world_hash)
+    fraction = datamodule.heldout_fraction
     name = f"{module.hparams.method}@{stage}" if stage else module.hparams.method
-    report = evaluate_module(module, bank, name, config.split, config.episodes, config.seed)
+    report = evaluate_module(
+        module, bank, name, split, config.episodes, config.seed, heldout_fraction=fraction
+    )
     report = report.renamed(name, checkpoint=path.name)
-    key = f"{config.split}_{stage}" if stage else config.split
+    key = metric_key(split, stage)
     log_json(logger, report.to_json(), f"evaluation/{key}.json")
     logger.log_metrics(report.metrics(key))
     histograms = {name: report.overall.histogram}
     log_plot(logger, partial(plot_reward_histograms, histograms), f"figures/{key}_rewards.png")
-    episode = select_episodes(bank, split=config.split)[:1]
+    if not bank.has_images:
+        return report
+    episode = select_episodes(bank, datamodule.categories, split, fraction)[:1]
     env = BatchedEnv(bank, horizon=module.horizon, max_depth=module.max_depth, images=module.images)
     with torch.no_grad():
         records = rollout(module.policy(), env, episode, config.seed)

@@ -18,6 +18,7 @@ from torch import nn
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import BatchedEnv
+from activeview.envs.episodes import DEFAULT_HELDOUT_FRACTION
 from activeview.evaluation.evaluate import evaluate_policy
 from activeview.evaluation.report import EvaluationReport, summarize
 from activeview.evaluation.rollout import Rollout, rollout
@@ -120,9 +121,11 @@ def evaluate_module(
     episodes: int,
     seed: int,
     horizon: int | None = None,
+    heldout_fraction: float = DEFAULT_HELDOUT_FRACTION,
 ) -> EvaluationReport:
     """:func:`evaluate_policy`'s report of the module's greedy policy, fed the views it reads,
-    clipped as in training, over ``horizon`` steps (default: the module's)."""
+    clipped as in training, over ``horizon`` steps (default: the module's), with the training
+    starts split by ``heldout_fraction`` (the module's data.heldout_fraction)."""
     with torch.no_grad():
         return evaluate_policy(
             bank,
@@ -134,6 +137,7 @@ def evaluate_module(
             module.horizon if horizon is None else horizon,
             module.images,
             module.max_depth,
+            heldout_fraction,
         )
 
 
