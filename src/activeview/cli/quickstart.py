@@ -1,8 +1,11 @@
 """``activeview quickstart``: the main job on the embedded default world, end to end.
 
 Builds the world if missing, evaluates the reference policies, trains DT-Online-Expert (whose
-offline stage is DT-Offline) with ``activeview fit``, evaluates both DTs on the same test
-episodes, and writes every report to ``results.json`` with figures beside it.
+offline stage is DT-Offline) with ``activeview fit``, evaluates every policy on the same
+episodes under both protocols (``test``: the unseen floor plans, the headline;
+``train-heldout``: the paper's, the training plans from start poses training never started
+from), and writes every report to ``results.json`` (``{protocol: {policy: report}}``) with
+figures beside it.
 """
 
 from __future__ import annotations
@@ -15,12 +18,18 @@ from activeview.cli.evaluate import episode_strip, write_json
 from activeview.data import load_bank
 from activeview.data.build import build_dataset
 from activeview.data.storage import MANIFEST, DatasetError, read_manifest
+from activeview.envs.episodes import HELDOUT_SPLIT
 from activeview.evaluation.evaluate import evaluate, format_table
 from activeview.evaluation.figures import plot_reward_histograms, plot_reward_map
 from activeview.evaluation.report import EvaluationReport
 from activeview.policies import REFERENCE_POLICIES
 from activeview.utils.errors import ConfigError
 from activeview.world.config import WorldConfig, load_world_config
+
+PROTOCOLS = {
+    "test": "the unseen test floor plans",
+    HELDOUT_SPLIT: "the paper's: the training floor plans, from held-out start poses",
+}
 
 
 def add_arguments(subparsers: argparse._SubParsersAction) -> None:
@@ -64,25 +73,45 @@ def quickstart_command(args: argparse.Namespace) -> int:
     if not _is_built(args.data, config):
         print(f"building the {config.name} world into {args.data}")
         build_dataset(config, args.data, workers=args.workers)
-    bank = load_bank(args.data, splits=["test"])
-    results = {}
-    for policy in REFERENCE_POLICIES:
-        results[policy] = evaluate(bank, policy, "test", args.episodes, args.seed)
-        print(format_table(results[policy]), end="\n\n")
-    results |= train_decision_transformers(args)
-    write_json(args.out / "results.json", {name: r.to_json() for name, r in results.items()})
-    print(format_summary(results))
-    episode_strip(bank, "expert", "test", 0, args.seed, args.out / "expert_episode.png")
-    plot_reward_map(bank, 0, 0, args.out / "reward_map.png")
-    histograms = {name: report.overall.histogram for name, report in results.items()}
-    plot_reward_histograms(histograms, args.out / "reward_histograms.png")
+    trained = train_decision_transformers(args)
+    # The reference policies hold out the training starts the DTs held out.
+    fraction = trained[HELDOUT_SPLIT]["dt-online-expert"].heldout_fraction
+    bank = load_bank(args.data, splits=["test", "train"], images=False)
+    results: dict[str, dict[str, EvaluationReport]] = {}
+    for protocol in PROTOCOLS:
+        references = {
+            policy: evaluate(
+                bank, policy, protocol, args.episodes, args.seed, heldout_fraction=fraction
+            )
+            for policy in REFERENCE_POLICIES
+        }
+        for report in references.values():
+            print(format_table(report), end="\n\n")
+        results[protocol] = references | trained[protocol]
+    content = {
+        protocol: {name: r.to_json() for name, r in reports.items()}
+        for protocol, reports in results.items()
+    }
+    write_json(args.out / "results.json", content)
+    for protocol, reports in results.items():
+        print(format_summary(protocol, reports), end="\n\n")
+    views = load_bank(args.data, splits=["test"])
+    episode_strip(views, "expert", "test", 0, args.seed, args.out / "expert_episode.png")
+    plot_reward_map(views, 0, 0, args.out / "reward_map.png")
+    for protocol, reports in results.items():
+        histograms = {name: report.overall.histogram for name, report in reports.items()}
+        suffix = "" if protocol == "test" else f"_{protocol.replace('-', '_')}"
+        plot_reward_histograms(histograms, args.out / f"reward_histograms{suffix}.png")
     print(f"figures in {args.out}")
     return 0
 
 
-def train_decision_transformers(args: argparse.Namespace) -> dict[str, EvaluationReport]:
+def train_decision_transformers(
+    args: argparse.Namespace,
+) -> dict[str, dict[str, EvaluationReport]]:
     """DT-Online-Expert trained by ``activeview fit``, and DT-Offline, the model its offline
-    stage ended with; both evaluated on the reference policies' test episodes."""
+    stage ended with; both evaluated under each protocol, on the reference policies'
+    episodes: ``{protocol: {policy: report}}``."""
     from activeview.cli.fit import fit  # Lightning and MLflow load only when training
 
     run = fit(
@@ -99,21 +128,38 @@ def train_decision_transformers(args: argparse.Namespace) -> dict[str, Evaluatio
             str(args.seed),
             "--evaluation.offline_stage",
             "true",
+            "--evaluation.split",
+            "test",
+            "--evaluation.heldout",
+            "true",
         ]
     )
-    if run is None or run.report is None or run.offline_report is None:
+    keys = {protocol: protocol.replace("-", "_") for protocol in PROTOCOLS}
+    if run is None or any(
+        stage not in run.reports for key in keys.values() for stage in (key, f"{key}_offline")
+    ):
         raise ConfigError(
             f"{args.experiment} must train an online stage and evaluate it: "
             "give it online: and evaluation: blocks (see configs/experiment/quickstart.yaml)"
         )
     print(f"MLflow run {run.run_id} in {args.tracking_root}")
-    return {"dt-offline": run.offline_report.renamed("dt-offline"), "dt-online-expert": run.report}
+    return {
+        protocol: {
+            "dt-offline": run.reports[f"{key}_offline"].renamed("dt-offline"),
+            "dt-online-expert": run.reports[key],
+        }
+        for protocol, key in keys.items()
+    }
 
 
-def format_summary(results: dict[str, EvaluationReport]) -> str:
-    """One line per policy: overall reward, failure rate and the ratio to the Expert."""
+def format_summary(protocol: str, results: dict[str, EvaluationReport]) -> str:
+    """The protocol, then one line per policy: overall reward, failure rate and the ratio to
+    the Expert."""
     expert = results["expert"].overall.reward_mean
-    rows = [f"{'policy':<18} {'reward':>13} {'x expert':>8} {'failure':>7}"]
+    rows = [
+        f"protocol {protocol} ({PROTOCOLS[protocol]})",
+        f"{'policy':<18} {'reward':>13} {'x expert':>8} {'failure':>7}",
+    ]
     for name, report in results.items():
         m = report.overall
         reward = f"{m.reward_mean:.2f} ± {m.reward_std:.2f}"

@@ -448,6 +448,7 @@ def _planned(
         *("--data.categories", json.dumps([category])),
         *("--seed_everything", str(seed)),
         *("--evaluation.split", evaluation.split),
+        *("--evaluation.heldout", str(evaluation.heldout).lower()),
         *("--evaluation.episodes", str(evaluation.episodes)),
         *("--evaluation.seed", str(evaluation.seed + seed)),
         *("--evaluation.offline_stage", str(evaluation.offline_stage).lower()),

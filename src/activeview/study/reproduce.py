@@ -4,11 +4,14 @@ Every planned run (:func:`activeview.study.presets.plan_runs`) that the experime
 already hold as FINISHED (matched by its method, category, seed and observation tags, the world
 hash of its dataset and the hash of its configuration, never by the dataset's path) is run:
 reference policies (Random, Expert, Oracle) in this process, logged like a fit (tags, params,
-``evaluation/<split>.json``, ``<split>/*`` metrics), and trained methods as ``activeview fit``
+``evaluation/<split>.json``, ``<split>/*`` metrics for each protocol of the preset's
+``evaluation``), and trained methods as ``activeview fit``
 processes through the preset's launcher (:mod:`activeview.study.launchers`: local subprocesses
 ``workers`` at a time, or a SLURM job array via submitit). An interrupted reproduction
 therefore resumes where it stopped. The tables are built from
-what MLflow holds afterwards, so a run that crashed is missing there, with its reason. Every
+what MLflow holds afterwards, one set per protocol (``table1.md`` for the headline split,
+``table1_train_heldout.md`` for the paper's), so a run that crashed is missing there, with its
+reason. Every
 run carries the tag ``study`` (``<preset>/<experiment>``), which the MLflow UI can group by.
 """
 
@@ -28,6 +31,7 @@ from mlflow.entities import Metric, Param
 
 from activeview.data import load_bank
 from activeview.data.storage import read_manifest
+from activeview.envs.episodes import stored_split
 from activeview.evaluation.evaluate import evaluate
 from activeview.evaluation.report import EvaluationReport
 from activeview.study.launchers import Launcher, Outcome, Store, make_launcher
@@ -56,6 +60,7 @@ from activeview.tracking import (
     resolve_tracking_uri,
     run_tags,
 )
+from activeview.training.fit import metric_key
 from activeview.utils.environment import environment_variable
 
 RunKey = tuple[str, str, int, str]
@@ -122,24 +127,29 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
     created = client.create_run(store.experiment_id, tags=tags, run_name=run_name(run))
     run_id = created.info.run_id
     try:
-        bank = load_bank(dataset, [run.category], splits=[evaluation.split], images=False)
-        report = evaluate(
-            bank, run.method, evaluation.split, evaluation.episodes, evaluation.seed + run.seed
-        )
+        splits = sorted({stored_split(split) for split in evaluation.splits})
+        bank = load_bank(dataset, [run.category], splits=splits, images=False)
         params = {
             "policy": run.method,
             "data.dataset": str(dataset),
             "data.categories": json.dumps([run.category]),
             "seed_everything": str(run.seed),
             "evaluation.split": evaluation.split,
+            "evaluation.heldout": str(evaluation.heldout).lower(),
             "evaluation.episodes": str(evaluation.episodes),
             "evaluation.seed": str(evaluation.seed + run.seed),
         }
         client.log_batch(run_id, params=[Param(k, v) for k, v in params.items()])
-        log_json((client, run_id), report.to_json(), f"evaluation/{evaluation.split}.json")
-        now = int(time.time() * 1000)
-        metrics = report.metrics(evaluation.split).items()
-        client.log_batch(run_id, metrics=[Metric(k, v, now, 0) for k, v in metrics])
+        for split in evaluation.splits:
+            # The default held-out fraction, as the fits hold out unless overridden.
+            report = evaluate(
+                bank, run.method, split, evaluation.episodes, evaluation.seed + run.seed
+            )
+            key = metric_key(split)
+            log_json((client, run_id), report.to_json(), f"evaluation/{key}.json")
+            now = int(time.time() * 1000)
+            metrics = report.metrics(key).items()
+            client.log_batch(run_id, metrics=[Metric(k, v, now, 0) for k, v in metrics])
     except Exception as error:
         client.set_terminated(run_id, "FAILED")
         return Outcome(run, "failed", time.perf_counter() - started, f"{error}")
@@ -186,10 +196,13 @@ def read_results(
     store: Store,
     dataset: Path,
     failures: Mapping[RunKey, str],
+    split: str | None = None,
 ) -> Reproduction:
-    """The tables' input, read back from MLflow: every planned run's evaluation report."""
+    """The tables' input, read back from MLflow: every planned run's evaluation report on
+    ``split`` (default: the preset's headline split)."""
+    split = preset.evaluation.split if split is None else split
     done = finished_runs(store, plan, read_manifest(dataset)["world_hash"], preset.evaluation)
-    artifact = f"evaluation/{preset.evaluation.split}.json"
+    artifact = f"evaluation/{metric_key(split)}.json"
     results = []
     with tempfile.TemporaryDirectory() as scratch:
         for index, run in enumerate(plan):
@@ -209,6 +222,7 @@ def read_results(
         observations={m: table_observation(preset, m) for m in preset.methods},
         ablation_method=preset.ablation_method,
         ablation={v: ablation_observation(preset, v) for v in preset.ablation},
+        protocol=split,
     )
 
 
@@ -307,7 +321,12 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     outcomes = execute(todo, preset, dataset, store, (out / "logs").resolve(), launcher, report)
     failures = {o.run.key: o.reason for o in outcomes if o.status == "failed"}
-    reproduction = read_results(preset, plan, store, dataset, failures)
+    reproduction, *others = [
+        read_results(preset, plan, store, dataset, failures, split)
+        for split in preset.evaluation.splits
+    ]
     written = write_tables(reproduction, out, preset.bootstrap)
+    for other in others:
+        written += write_tables(other, out, preset.bootstrap)
     written.append(write_run_list(out / "runs.csv", plan, reproduction, outcomes))
     return Summary(len(plan), len(plan) - len(todo), tuple(outcomes), reproduction, tuple(written))

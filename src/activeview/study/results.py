@@ -19,6 +19,14 @@ from activeview.evaluation.metrics import Metrics
 from activeview.evaluation.report import EvaluationReport
 from activeview.study.paper import METHOD_NAMES
 
+# How a table names the protocol (evaluation split) its reports come from.
+PROTOCOL_NAMES = {
+    "test": "unseen test floor plans",
+    "val": "validation floor plans",
+    "train": "training floor plans, training starts",
+    "train-heldout": "training floor plans, held-out starts: the paper's protocol",
+}
+
 
 @dataclass(frozen=True)
 class RunResult:
@@ -53,6 +61,16 @@ class Reproduction:
     observations: dict[str, str]  # method -> observation tag of its Table I runs
     ablation_method: str | None = None
     ablation: dict[str, str] = field(default_factory=dict)  # variant -> observation tag
+    protocol: str = "test"  # the evaluation split of every report
+
+    @property
+    def protocol_name(self) -> str:
+        return f"protocol {self.protocol}: {PROTOCOL_NAMES[self.protocol]}"
+
+    @property
+    def suffix(self) -> str:
+        """What the table files of a protocol other than ``test`` carry after their name."""
+        return "" if self.protocol == "test" else "_" + self.protocol.replace("-", "_")
 
     def runs(self, method: str, category: str, observation: str | None = None) -> list[RunResult]:
         """The planned runs of a cell, one per seed (missing ones included)."""

@@ -89,8 +89,8 @@ def table_one(reproduction: Reproduction) -> Table:
         rows.append(tuple(row))
     notes = [_seed_note(reproduction), *_missing_notes(used)]
     return Table(
-        "table1",
-        "Table I: detection results of the motion policies (test floor plans)",
+        f"table1{reproduction.suffix}",
+        f"Table I: detection results of the motion policies ({reproduction.protocol_name})",
         tuple(header),
         tuple(rows),
         tuple(records),
@@ -157,8 +157,9 @@ def table_two(reproduction: Reproduction) -> Table | None:
         *_missing_notes(used),
     ]
     return Table(
-        "table2",
-        f"Table II: ablation of the observation space ({display(method)}, episode reward)",
+        f"table2{reproduction.suffix}",
+        f"Table II: ablation of the observation space ({display(method)}, episode reward; "
+        f"{reproduction.protocol_name})",
         header,
         tuple(rows),
         tuple(records),
@@ -204,14 +205,15 @@ def figure_three(reproduction: Reproduction) -> tuple[Table, dict[str, Histogram
             for m in methods
         ]
     notes = [
-        "share of test episodes per episode-reward bin, pooled over categories and seeds",
+        f"share of {reproduction.protocol} episodes per episode-reward bin, pooled over "
+        "categories and seeds",
         *_missing_notes(used),
     ]
     if edges is None:
         notes.insert(0, "no run of these policies finished: nothing to plot")
     table = Table(
-        "figure3",
-        "Figure 3: distribution of episode rewards",
+        f"figure3{reproduction.suffix}",
+        f"Figure 3: distribution of episode rewards ({reproduction.protocol_name})",
         header,
         tuple(rows),
         tuple(records),
@@ -301,8 +303,9 @@ def iqm_table(reproduction: Reproduction, bootstrap: BootstrapConfig) -> Table:
         notes.append(f"n/a: no per-episode rewards in the reports of {names}")
     notes += _missing_notes(used)
     return Table(
-        "iqm",
-        f"Interquartile mean of the episode reward with {level}% bootstrap intervals",
+        f"iqm{reproduction.suffix}",
+        f"Interquartile mean of the episode reward with {level}% bootstrap intervals "
+        f"({reproduction.protocol_name})",
         header,
         tuple(rows),
         tuple(records),
@@ -398,8 +401,8 @@ def paper_comparison(reproduction: Reproduction, bootstrap: BootstrapConfig) -> 
         *_missing_notes([r for m in methods for c in categories for r in reproduction.runs(m, c)]),
     ]
     return Table(
-        "paper_comparison",
-        "Ratio to the Expert, this reproduction / the paper",
+        f"paper_comparison{reproduction.suffix}",
+        f"Ratio to the Expert, this reproduction / the paper ({reproduction.protocol_name})",
         header,
         tuple(rows),
         tuple(records),
@@ -447,7 +450,8 @@ def write_tables(
     reproduction: Reproduction, out: str | Path, bootstrap: BootstrapConfig = BootstrapConfig()
 ) -> list[Path]:
     """Every table as ``<name>.md``, ``<name>.csv`` and ``<name>.png`` under ``out``, plus
-    ``tables.md`` with all of them; returns the paths written."""
+    ``tables.md`` with all of them; returns the paths written. The files of a protocol other
+    than ``test`` carry its :attr:`Reproduction.suffix` (``table1_train_heldout.md``)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     figure3, pooled = figure_three(reproduction)
@@ -468,7 +472,7 @@ def write_tables(
             written.append(path)
         written.append(draw(reproduction, table, out / f"{table.name}.png"))
         markdown.append(table.markdown())
-    summary = out / "tables.md"
+    summary = out / f"tables{reproduction.suffix}.md"
     summary.write_text("\n".join(markdown))
     return [*written, summary]
 
