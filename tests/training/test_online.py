@@ -252,3 +252,42 @@ def test_two_nodes_of_one_device_train_as_one_ddp_run(
     for node, output in zip(nodes, outputs, strict=True):
         assert node.returncode == 0, output[-3000:]
     assert_ranks_agree(probe, mlflow_root)
+
+
+def test_neither_the_buffer_nor_the_rollouts_start_from_a_heldout_pose(
+    tiny_dataset, tmp_path, built, tiny_args, target_only, monkeypatch
+):
+    from activeview.envs.episodes import is_heldout_pose
+    from activeview.training import datamodule as datamodule_module
+
+    added = {}
+    collect = datamodule_module.collect_trajectories
+
+    def offline(*args, **kwargs):
+        added["offline"] = collect(*args, **kwargs)
+        return added["offline"]
+
+    def online(self, trajectories):
+        added.setdefault("online", []).append(trajectories)
+        self.buffer.extend(trajectories)
+
+    monkeypatch.setattr(datamodule_module, "collect_trajectories", offline)
+    monkeypatch.setattr(datamodule_module.TrajectoryDataModule, "add_trajectories", online)
+    fraction = 0.5  # half the starts held out: a leak would show in most rollouts
+    args = [*tiny_args(tiny_dataset, tmp_path / "mlruns"), *target_only]
+    fit([*args, "--data.heldout_fraction", str(fraction), "--trainer.fast_dev_run", "true"])
+    bank = built[-1].datamodule.bank
+    trajectories = [added["offline"], *added["online"]]
+    assert [len(t) for t in trajectories] == [64, 4]
+    for trajectory in trajectories:
+        start = trajectory.pose[:, 0]
+        plan = bank.pose_plan[start]
+        local = start - bank.pose_offset[plan]
+        names = [bank.plan_names[p] for p in plan]
+        assert all(name.split("/")[1].startswith("train-") for name in names)
+        assert not any(
+            is_heldout_pose(name, int(pose), fraction)
+            for name, pose in zip(names, local, strict=True)
+        )
+    # The pools they were drawn from did hold out starts: the test is not vacuous.
+    assert built[-1].datamodule.heldout_episode_ids.size > 20
