@@ -36,6 +36,20 @@ def test_dataset_info_json_and_verify(capsys, tiny_dataset):
     assert code == 0 and out.strip().endswith("OK")
 
 
+def test_evaluate_on_train_heldout_draws_the_held_out_training_starts(
+    capsys, tiny_dataset, tmp_path
+):
+    out = tmp_path / "heldout.json"
+    argv = ["evaluate", "--dataset", tiny_dataset, "--policy", "expert", "--episodes", 10]
+    code, stdout, _ = run(capsys, *argv, "--split", "train-heldout", "--json", out)
+    assert code == 0 and "split train-heldout" in stdout
+    report = json.loads(out.read_text())
+    assert report["split"] == "train-heldout" and report["heldout_fraction"] == 0.2
+    assert report["episodes_available"] == 31  # of the tiny world's 121 training episodes
+    code, _, _ = run(capsys, *argv, "--split", "train", "--heldout-fraction", "0.5", "--json", out)
+    assert code == 0 and json.loads(out.read_text())["episodes_available"] < 121 - 31
+
+
 def test_evaluate_writes_the_report_and_the_oracle_bounds_the_others(
     capsys, tiny_dataset, tmp_path
 ):
@@ -183,21 +197,28 @@ def test_quickstart_reuses_a_built_world_and_writes_the_results(
         "--tracking-root",
         mlflow_root,
     )
-    results = json.loads((out / "results.json").read_text())
+    protocols = json.loads((out / "results.json").read_text())
     assert code == 0
-    assert list(results) == ["random", "expert", "oracle", "dt-offline", "dt-online-expert"]
-    assert [r["policy"] for r in results.values()] == list(results)
-    assert all(r["split"] == "test" and r["overall"]["episodes"] == 50 for r in results.values())
-    # Every policy is evaluated on the same seeded draw of test episodes.
-    assert {(r["seed"], r["episodes_available"]) for r in results.values()} == {(0, 122)}
-    for name in ("reward_histograms.png", "expert_episode.png", "reward_map.png"):
+    assert list(protocols) == ["test", "train-heldout"]
+    # Every policy is evaluated on the same seeded draw of each protocol's episodes.
+    for protocol, available in (("test", 122), ("train-heldout", 31)):
+        results = protocols[protocol]
+        assert list(results) == ["random", "expert", "oracle", "dt-offline", "dt-online-expert"]
+        assert [r["policy"] for r in results.values()] == list(results)
+        assert all(r["split"] == protocol for r in results.values())
+        assert all(r["overall"]["episodes"] == 50 for r in results.values())
+        assert {(r["seed"], r["episodes_available"]) for r in results.values()} == {(0, available)}
+        summary = stdout[stdout.index(f"protocol {protocol} (") :]
+        assert all(name in summary for name in results)
+    for name in ("reward_histograms.png", "reward_histograms_train_heldout.png"):
         assert (out / name).is_file()
-    summary = stdout[stdout.index("x expert") :]
-    assert all(name in summary for name in results)
+    for name in ("expert_episode.png", "reward_map.png"):
+        assert (out / name).is_file()
     (record,) = find_runs(f"sqlite:///{mlflow_root / 'mlflow.db'}", "tiny")
-    assert record.metrics["test/reward_mean"] == pytest.approx(
-        results["dt-online-expert"]["overall"]["reward_mean"]
-    )
+    for protocol, key in (("test", "test"), ("train-heldout", "train_heldout")):
+        assert record.metrics[f"{key}/reward_mean"] == pytest.approx(
+            protocols[protocol]["dt-online-expert"]["overall"]["reward_mean"]
+        )
     code, _, err = run(
         capsys,
         "quickstart",

@@ -23,6 +23,8 @@ import yaml
 
 from activeview.cli.fit import fit
 from activeview.cli.main import main
+from activeview.data import load_bank
+from activeview.envs.episodes import select_episodes
 from activeview.evaluation.report import EvaluationReport
 from activeview.tracking import RunRecord, find_runs
 from activeview.training import datamodule as datamodule_module
@@ -48,6 +50,7 @@ class Trained:
     root: Path
     report: EvaluationReport
     offline_report: EvaluationReport
+    reports: dict[str, EvaluationReport]
     run: RunRecord
 
     @property
@@ -66,7 +69,7 @@ def trained(tiny_dataset, tmp_path_factory, empty_mlflow_db, tiny_args) -> Train
     result = fit([*tiny_args(tiny_dataset, root), "--tracking.experiment", EXPERIMENT])
     (record,) = find_runs(store(root), EXPERIMENT, metric_keys=METRICS)
     assert result.run_id == record.run_id
-    return Trained(root, result.report, result.offline_report, record)
+    return Trained(root, result.report, result.offline_report, result.reports, record)
 
 
 @pytest.fixture
@@ -156,15 +159,16 @@ def test_the_run_logs_training_validation_online_and_test_metrics(trained):
         "test/reward_mean",
         "test/kitchen/reward_mean",
         "test_offline/reward_mean",
+        "train_heldout/reward_mean",
+        "train_heldout/kitchen/reward_mean",
+        "train_heldout_offline/reward_mean",
     }
     assert expected <= set(run.metrics)
     assert len(run.history["train/loss"]) == 3 * 3  # 3 epochs of 3 steps
     assert [step for step, _ in run.history["val/reward_mean"]] == [2, 5, 8]
     assert len(run.history["online/reward_mean"]) == 2  # two rollouts of 4 episodes
     assert run.metrics["online/episodes"] == 8.0
-    assert run.metrics["test/reward_mean"] == pytest.approx(
-        trained.report.overall.reward_mean
-    )
+    assert run.metrics["test/reward_mean"] == pytest.approx(trained.report.overall.reward_mean)
 
 
 def test_the_run_holds_config_checkpoints_report_and_figures(
@@ -178,6 +182,8 @@ def test_the_run_holds_config_checkpoints_report_and_figures(
         "checkpoints/offline.ckpt",
         "evaluation/test.json",
         "evaluation/test_offline.json",
+        "evaluation/train_heldout.json",
+        "evaluation/train_heldout_offline.json",
     } <= artifacts
     figures = {name for name in artifacts if name.startswith("figures/")}
     assert figures and all(name.endswith(".png") for name in figures)
@@ -257,6 +263,35 @@ def test_offline_ckpt_is_the_model_that_left_the_offline_stage(trained):
     )
 
 
+def test_the_fit_reports_both_protocols_on_the_same_number_of_episodes(trained, tiny_dataset):
+    reports = trained.reports
+    assert set(reports) == {"test", "test_offline", "train_heldout", "train_heldout_offline"}
+    assert reports["test"] == trained.report
+    heldout = reports["train_heldout"]
+    assert heldout.split == "train-heldout" and heldout.heldout_fraction == 0.2
+    assert heldout.overall.episodes == trained.report.overall.episodes == 20
+    bank = load_bank(tiny_dataset, splits=["train"], images=False)
+    assert heldout.episodes_available == select_episodes(bank, split="train-heldout").size
+    logged = json.loads(trained.artifact("evaluation/train_heldout.json").read_text())
+    assert logged == json.loads(json.dumps(heldout.to_json()))
+    assert trained.run.metrics["train_heldout/reward_mean"] == pytest.approx(
+        heldout.overall.reward_mean
+    )
+
+
+def test_evaluate_on_train_heldout_reproduces_the_fit_report(
+    trained, tiny_dataset, capsys, tmp_path
+):
+    out = tmp_path / "heldout.json"
+    best = trained.checkpoints / trained.report.checkpoint
+    argv = ["--dataset", tiny_dataset, "--split", "train-heldout", "--episodes", 20]
+    code, stdout, errors = run(capsys, "evaluate", *argv, "--policy", best, "--json", out)
+    assert code == 0, errors
+    assert "split train-heldout" in stdout
+    expected = dataclasses.replace(trained.reports["train_heldout"], checkpoint=None).to_json()
+    assert json.loads(out.read_text()) == json.loads(json.dumps(expected))
+
+
 # --- Checkpoints that do not fit ----------------------------------------------------------------
 
 
@@ -267,7 +302,7 @@ def edited_copy(path: Path, out: Path, **meta) -> Path:
     return out
 
 
-def test_a_checkpoint_of_another_world_is_refused_for_resume_and_evaluate(
+def test_a_checkpoint_of_another_world_is_refused_for_resume(
     trained, tiny_dataset, capsys, tmp_path, no_dataset_load, tiny_args
 ):
     other = edited_copy(
@@ -279,9 +314,109 @@ def test_a_checkpoint_of_another_world_is_refused_for_resume_and_evaluate(
     assert errors[0].startswith(f"error: checkpoint {other} was trained on another world")
     assert not root.exists()
 
-    code, _, errors = run(capsys, "evaluate", "--dataset", tiny_dataset, "--policy", other)
+
+@pytest.fixture(scope="module")
+def other_seed_world(tmp_path_factory) -> Path:
+    """The tiny world's camera, detector and categories with another seed and fewer plans
+    (one test plan per category): a compatible world for a transfer test."""
+    from activeview.data.build import build_dataset
+    from activeview.world.config import load_world_config
+
+    config = load_world_config("configs/world/tiny.yaml")
+    config = dataclasses.replace(
+        config, seed=1, splits=dataclasses.replace(config.splits, train=0, val=0)
+    )
+    out = tmp_path_factory.mktemp("transfer") / "dataset"
+    build_dataset(config, out, workers=2, progress=False)
+    return out
+
+
+def test_a_checkpoint_evaluates_on_a_compatible_world_as_a_transfer_test(
+    trained, tiny_dataset, other_seed_world, capsys, tmp_path
+):
+    out = tmp_path / "transfer.json"
+    best = trained.checkpoints / trained.report.checkpoint
+    argv = ["--dataset", other_seed_world, "--policy", best, "--episodes", 20, "--json", out]
+    code, stdout, errors = run(capsys, "evaluate", *argv)
+    assert code == 0, errors
+    report = json.loads(out.read_text())
+    own, other = (
+        json.loads((d / "manifest.json").read_text()) for d in (tiny_dataset, other_seed_world)
+    )
+    assert own["world_hash"] != other["world_hash"]
+    assert report["transfer"]["checkpoint_world"] == {
+        "world_hash": own["world_hash"],
+        "dataset": str(tiny_dataset),
+        "seed": 0,
+        "splits": {"test": 1, "train": 1, "val": 1},
+    }
+    assert report["transfer"]["world"] == {
+        "world_hash": other["world_hash"],
+        "dataset": str(other_seed_world),
+        "seed": 1,
+        "splits": {"test": 1, "train": 0, "val": 0},
+    }
+    assert report["overall"]["episodes"] == 20 and set(report["categories"]) == {
+        "bathroom",
+        "kitchen",
+    }
+    assert f"transfer test from world {own['world_hash']}" in stdout
+    # On its own world the report records no transfer.
+    code, _, _ = run(
+        capsys,
+        "evaluate",
+        "--dataset",
+        tiny_dataset,
+        "--policy",
+        best,
+        "--episodes",
+        4,
+        "--json",
+        out,
+    )
+    assert code == 0 and "transfer" not in json.loads(out.read_text())
+
+
+def edited_world(dataset: Path, out: Path, edit) -> Path:
+    """A dataset directory holding only ``dataset``'s manifest, edited by ``edit(manifest)``:
+    enough for the checks made before any plan is read."""
+    from activeview.utils.config import from_mapping
+    from activeview.world.config import WorldConfig
+
+    manifest = json.loads((dataset / "manifest.json").read_text())
+    edit(manifest)
+    manifest["world_hash"] = from_mapping(WorldConfig, manifest["world"], "world").scene_hash()
+    out.mkdir()
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda m: m["world"]["camera"].update(resolution=64),
+            "camera.resolution differs (checkpoint 96, dataset 64)",
+        ),
+        (
+            lambda m: m["world"].update(categories=["kitchen"]),
+            "categories differ (checkpoint trained on bathroom, kitchen, dataset holds kitchen)",
+        ),
+        (
+            lambda m: m.update(detector_checksum="0" * 64),
+            "detector.checksum differs",
+        ),
+    ],
+)
+def test_an_incompatible_world_is_refused_naming_the_field(
+    trained, tiny_dataset, capsys, tmp_path, edit, message
+):
+    world = edited_world(tiny_dataset, tmp_path / "world", edit)
+    best = trained.checkpoints / trained.report.checkpoint
+    code, _, errors = run(capsys, "evaluate", "--dataset", world, "--policy", best)
     assert code == 2 and len(errors) == 1
-    assert "was trained on another world" in errors[0] and "0000000000000000" in errors[0]
+    assert errors[0].startswith(f"error: checkpoint {best} cannot be evaluated on {world}: ")
+    assert message in errors[0]
 
 
 def test_resuming_with_another_observation_set_is_refused(

@@ -71,3 +71,15 @@ def test_a_checkpoint_naming_another_class_is_refused(tmp_path, class_path: str)
 def test_a_checkpoint_of_another_world_is_refused() -> None:
     with pytest.raises(CheckpointError, match="was trained on another world"):
         load_module(BEFORE_THE_MOVE, "0" * 16)
+
+
+def test_a_checkpoint_without_observation_settings_needs_its_own_world(tiny_dataset) -> None:
+    from dataclasses import replace
+
+    from activeview.training.checkpoints import World
+
+    assert "observation_settings" not in checkpoint_meta(BEFORE_THE_MOVE)
+    world = World.of(tiny_dataset)
+    assert isinstance(load_module(BEFORE_THE_MOVE, world), DecisionTransformerModule)
+    with pytest.raises(CheckpointError, match="was trained on another world"):
+        load_module(BEFORE_THE_MOVE, replace(world, world_hash="0" * 16))

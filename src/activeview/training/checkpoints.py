@@ -180,11 +180,12 @@ def checkpoint_meta(path: str | Path) -> dict[str, Any]:
 
 def check_world(meta: dict[str, Any], path: str | Path, world: World | str) -> None:
     """Refuse a checkpoint for a world hash other than its own, or for a :class:`World` whose
-    observations differ (any other world, for a checkpoint that does not record them)."""
+    observations differ (any other world, for a checkpoint that does not record them). The
+    settings are compared even on the same world hash: it leaves the detector out."""
     world_hash = world if isinstance(world, str) else world.world_hash
-    if meta["world_hash"] == world_hash:
-        return
     if isinstance(world, str) or "observation_settings" not in meta:
+        if meta["world_hash"] == world_hash:
+            return
         raise CheckpointError(
             f"checkpoint {path} was trained on another world ({meta['dataset']}, world hash "
             f"{meta['world_hash']}), not this dataset's ({world_hash}): use a checkpoint of "
