@@ -21,7 +21,7 @@ from activeview.envs.batched import (
     Info,
     Observation,
 )
-from activeview.envs.episodes import check_episode_ids, select_episodes
+from activeview.envs.episodes import check_episode_ids, select_episodes, stored_split
 
 
 class ActiveObjectDetectionEnv(gym.Env[Observation, np.int64]):
@@ -93,7 +93,7 @@ class ActiveObjectDetectionEnv(gym.Env[Observation, np.int64]):
     | `dataset`     | str or Path       | `None`  | dataset directory (`activeview dataset build`) |
     | `bank`        | SceneBank         | `None`  | an already loaded bank instead of `dataset`    |
     | `category`    | str               | `None`  | room category of the episodes; `None` = all    |
-    | `split`       | str               | `None`  | `train`, `val` or `test`; `None` = all         |
+    | `split`       | str               | `None`  | an evaluation split (`train-heldout` too)      |
     | `horizon`     | int               | 10      | steps per episode                              |
     | `max_depth`   | float             | 10.0    | metres at which depth is clipped               |
     | `images`      | bool              | `True`  | observe `rgb` and `depth` (else `target` only) |
@@ -188,7 +188,7 @@ def env_bank(
         # Imported here so that building an env from a bank never touches the dataset reader.
         from activeview.data import load_bank
 
-        splits = None if split is None else [split]
+        splits = None if split is None else [stored_split(split)]
         bank = load_bank(dataset, categories=categories, splits=splits, images=images)
     return bank, select_episodes(bank, categories, split)
 
