@@ -550,3 +550,14 @@ def test_an_unreachable_tracking_server_fails_fast_naming_it(
     assert time.perf_counter() - started < 10
     assert code == 2 and len(errors) == 1
     assert errors[0].startswith(f"error: MLflow tracking server {uri} is unreachable")
+
+
+def test_no_heldout_start_with_the_heldout_evaluation_on_is_refused_before_training(
+    tiny_dataset, capsys, tmp_path, tiny_args
+):
+    argv = [*tiny_args(tiny_dataset, tmp_path / "mlruns"), "--data.heldout_fraction", "0"]
+    code, _, errors = run(capsys, "fit", *argv)
+    assert code == 2 and len(errors) == 1
+    assert "data.heldout_fraction 0.0 holds out no start pose" in errors[0]
+    assert "set evaluation.heldout false" in errors[0]
+    assert not (tmp_path / "mlruns" / "checkpoints").exists()

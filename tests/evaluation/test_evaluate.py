@@ -73,7 +73,7 @@ def test_more_episodes_than_the_split_holds_repeat_them(scene_bank, caplog):
 def test_unknown_policy_and_split_are_clear_errors(scene_bank):
     with pytest.raises(ValueError, match="unknown policy 'greedy'"):
         evaluate(scene_bank, "greedy", "test", episodes=5, seed=0)
-    with pytest.raises(ValueError, match=r"split=holdout .*splits \['"):
+    with pytest.raises(ValueError, match="unknown split 'holdout': expected one of train, val"):
         evaluate(scene_bank, "random", "holdout", episodes=5, seed=0)
 
 

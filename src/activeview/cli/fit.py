@@ -92,7 +92,6 @@ class ActiveViewCLI(LightningCLI):
         if trainer_config.get("fast_dev_run"):
             # A smoke test: Lightning turns logging and checkpointing off, so record no run.
             return self.trainer_class(**trainer_config | {"logger": False, "callbacks": callbacks})
-        check_heldout_starts(self.datamodule, config.evaluation)
         logger = make_logger(
             config.tracking,
             run_tags(
@@ -105,6 +104,8 @@ class ActiveViewCLI(LightningCLI):
             | process_tags(),
             run_id=resume.get("run_id"),
         )
+        # After the store is found reachable, before its run is created (at logger.run_id).
+        check_heldout_starts(self.datamodule, config.evaluation)
         if rank_zero_only.rank == 0:
             tidy_store(config.tracking, resume.get("run_id"))
         # Only rank 0 has an MLflow run; ModelCheckpoint broadcasts rank 0's dirpath at setup.
