@@ -4,21 +4,32 @@ Training minimises cross-entropy on the buffer's actions minus lambda times the 
 predicted action distribution (Eq. 4, lambda = 0.1 offline); the online stage of Algorithm 1 uses
 its own weight (plain cross-entropy by default). Validation rolls the greedy policy out on the
 validation floor plans and logs the evaluation metrics, per category and overall.
+
+Two levers beyond the paper, both off by default: ``augmentation`` (random shift and colour
+jitter of the training windows' views, :mod:`activeview.training.augmentation`) and
+``target_entropy``, which learns lambda as the online DT does (Zheng et al. 2022): a
+temperature alpha = exp(log_alpha) weighs the entropy bonus, CE - alpha * H, and its own loss
+alpha * (H - target_entropy), H detached, raises alpha while the policy's entropy is below the
+target and lowers it above.
 """
 
 from __future__ import annotations
 
+import math
 from functools import partial
 from typing import Any
 
 import torch
 import torch.nn.functional as F
-from torch import nn
+from torch import Tensor, nn
 
 from activeview.models.decision_transformer import STEP_KEYS, DecisionTransformer, DTConfig
 from activeview.models.encoders import ObservationConfig
 from activeview.policies.decision_transformer import DecisionTransformerPolicy
+from activeview.training.augmentation import AugmentationConfig, augment
 from activeview.training.policy_module import PolicyModule, TrainingDivergedError
+from activeview.utils.errors import ConfigError
+from activeview.world.catalog import N_ACTIONS
 
 
 class DecisionTransformerModule(PolicyModule):
@@ -34,9 +45,23 @@ class DecisionTransformerModule(PolicyModule):
         online_entropy_weight: lambda in the online stage (Algorithm 1: plain CE, 0).
         target_return: first return-to-go at inference; null = the horizon T (the paper).
         method: the method's name in reports and run tags.
-        seed: seeds dropout per training step and the validation rollouts, so a resumed run
-            is identical.
+        seed: seeds dropout (and augmentation) per training step and the validation rollouts,
+            so a resumed run is identical.
+        augmentation: random shift and colour jitter of the training views (off by default;
+            never in validation, rollouts or evaluation; refused with cached features).
+        target_entropy: null = the fixed lambdas above (the paper). A number (nats) learns the
+            entropy weight instead, offline and online alike (as the online DT), starting at
+            ``entropy_weight``: it rises while the policy's mean entropy is below the target
+            and falls above, so the online stage keeps exploring where a fixed lambda 0 lets
+            the policy collapse. ``online_entropy_weight`` is then unused. The entropy of 7
+            actions lies in [0, log 7 = 1.95]: a target must lie strictly inside, e.g.
+            ``0.5 * log 7 = 0.97`` (ODT's -|A| is for continuous actions; below 0 it would
+            only drive alpha to 0).
+        temperature_learning_rate: Adam learning rate of log alpha (ODT: 1e-4), without
+            warm-up or weight decay.
     """
+
+    conditions_on_return = True
 
     def __init__(
         self,
@@ -50,6 +75,9 @@ class DecisionTransformerModule(PolicyModule):
         target_return: float | None = None,
         method: str = "dt",
         seed: int = 0,
+        augmentation: AugmentationConfig = AugmentationConfig(),
+        target_entropy: float | None = None,
+        temperature_learning_rate: float = 1e-4,
     ) -> None:
         super().__init__()
         for name, value in (
@@ -62,11 +90,20 @@ class DecisionTransformerModule(PolicyModule):
             raise ValueError(f"model.learning_rate must be positive, got {learning_rate}")
         if warmup_steps < 0:
             raise ValueError(f"model.warmup_steps must be >= 0, got {warmup_steps}")
+        check_target_entropy(target_entropy, entropy_weight, temperature_learning_rate)
+        augmentation.check_keys(observation.keys)
         self.save_hyperparameters()
         # hparams may hold the configs as plain dicts (LightningCLI records what it parsed).
         self.dt_config = dt
         self.observation_config = observation
+        self.augmentation = augmentation
         self.model = DecisionTransformer(dt, observation)
+        # Outside self.model: the exported network and the paper's checkpoints stay the same.
+        self.log_temperature = (
+            None
+            if target_entropy is None
+            else nn.Parameter(torch.tensor(math.log(entropy_weight)))
+        )
 
     @property
     def horizon(self) -> int:
@@ -77,16 +114,32 @@ class DecisionTransformerModule(PolicyModule):
         return self.dt_config.context
 
     @property
-    def entropy_lambda(self) -> float:
+    def entropy_lambda(self) -> float | Tensor:
+        """The entropy weight of this stage: fixed, or the learned alpha (detached)."""
+        if self.log_temperature is not None:
+            return self.log_temperature.detach().exp()
         return self.hparams.online_entropy_weight if self.online else self.hparams.entropy_weight
 
-    def policy(self, temperature: float = 0.0) -> DecisionTransformerPolicy:
-        return DecisionTransformerPolicy(self.model, self.hparams.target_return, temperature)
+    def temperature_loss(self, entropy: Tensor) -> Tensor:
+        """alpha * (H - target), H detached: its gradient moves alpha only (0 when fixed)."""
+        if self.log_temperature is None:
+            return entropy.new_zeros(())
+        gap = entropy.detach() - self.hparams.target_entropy
+        return self.log_temperature.exp() * gap
+
+    def policy(
+        self, temperature: float = 0.0, target_return: float | None = None
+    ) -> DecisionTransformerPolicy:
+        """``target_return`` overrides the module's first return-to-go (the online rollouts'
+        exploration return, ``online.target_return``)."""
+        first = self.hparams.target_return if target_return is None else target_return
+        return DecisionTransformerPolicy(self.model, first, temperature)
 
     def exported_network(self) -> tuple[nn.Module, tuple[str, ...]]:
         return self.model, (*STEP_KEYS, *self.observation_keys, "mask")
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_index: int) -> torch.Tensor:
+        batch = augment(batch, self.augmentation)
         logits = self.model(batch)
         mask = batch["mask"]
         log_probs = F.log_softmax(logits[mask].float(), dim=-1)
@@ -110,17 +163,58 @@ class DecisionTransformerModule(PolicyModule):
             prog_bar=True,
             batch_size=int(mask.shape[0]),
         )
-        return loss
+        if self.log_temperature is not None:
+            self.log(
+                "train/entropy_temperature", self.entropy_lambda, batch_size=int(mask.shape[0])
+            )
+        return loss + self.temperature_loss(entropy)
 
     def configure_optimizers(self) -> dict[str, Any]:
         groups = self.model.configure_param_groups(self.hparams.weight_decay)
+        warmup = partial(warmup_fraction, warmup_steps=self.hparams.warmup_steps)
+        schedules = [warmup] * len(groups)
+        if self.log_temperature is not None:
+            # ODT's own Adam for the temperature, as a group of the one optimiser.
+            groups.append(
+                {
+                    "params": [self.log_temperature],
+                    "lr": self.hparams.temperature_learning_rate,
+                    "betas": (0.9, 0.999),
+                    "weight_decay": 0.0,
+                }
+            )
+            schedules.append(constant_fraction)
         optimizer = torch.optim.AdamW(groups, lr=self.hparams.learning_rate, betas=(0.9, 0.95))
-        schedule = torch.optim.lr_scheduler.LambdaLR(
-            optimizer, partial(warmup_fraction, warmup_steps=self.hparams.warmup_steps)
-        )
+        schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, schedules)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
 
 def warmup_fraction(step: int, warmup_steps: int) -> float:
     """Learning-rate multiplier of the linear warm-up (1 after ``warmup_steps``)."""
     return min(1.0, (step + 1) / max(1, warmup_steps))
+
+
+def constant_fraction(step: int) -> float:
+    return 1.0
+
+
+def check_target_entropy(
+    target_entropy: float | None, entropy_weight: float, learning_rate: float
+) -> None:
+    """A learned temperature needs a reachable target and a positive start (lambda)."""
+    if target_entropy is None:
+        return
+    ceiling = math.log(N_ACTIONS)
+    if not 0.0 < target_entropy < ceiling:
+        raise ConfigError(
+            f"model.target_entropy={target_entropy} is out of reach: the entropy of "
+            f"{N_ACTIONS} actions lies in [0, log {N_ACTIONS} = {ceiling:.3f}]; use a value "
+            f"inside, e.g. {0.5 * ceiling:.3f} (half the maximum), or null for a fixed lambda"
+        )
+    if entropy_weight <= 0:
+        raise ConfigError(
+            "model.target_entropy learns the entropy weight starting at model.entropy_weight: "
+            f"set model.entropy_weight > 0, got {entropy_weight}"
+        )
+    if learning_rate <= 0:
+        raise ConfigError(f"model.temperature_learning_rate must be positive, got {learning_rate}")

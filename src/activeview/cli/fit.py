@@ -85,6 +85,7 @@ class ActiveViewCLI(LightningCLI):
         trainer_config = dict(self._get(self.config_init, "trainer", default={}))
         if config.online is not None:
             config.online.check_max_epochs(trainer_config.get("max_epochs"))
+            config.online.check_module(self.model)
         # A missing dataset fails here, before a tracking run is created for it.
         manifest = read_manifest(Path(self.datamodule.dataset))
         resume = resume_meta(config.ckpt_path, self.model, manifest["world_hash"])

@@ -27,6 +27,7 @@ from lightning.pytorch.callbacks import Callback
 from activeview.envs.batched import BatchedEnv
 from activeview.evaluation.report import summarize
 from activeview.evaluation.rollout import Rollout, rollout
+from activeview.policies.base import Policy
 from activeview.training.buffer import Trajectories
 from activeview.utils.errors import ConfigError
 
@@ -42,12 +43,17 @@ class OnlineConfig:
         episodes_per_rollout: episodes added to the buffer before each online epoch.
         max_episodes: the online stage's interaction budget in episodes.
         temperature: softmax temperature of the sampled exploration actions.
+        target_return: the first return-to-go of the rollouts (null = the module's, the one
+            it is evaluated with). The online DT explores with one above it (twice, in its
+            gym runs) to ask for better trajectories than it has seen. Return-conditioned
+            modules only (the DT): refused for the Markov baselines.
     """
 
     start_epoch: int = 10
     episodes_per_rollout: int = 10
     max_episodes: int = 500
     temperature: float = 1.0
+    target_return: float | None = None
 
     def __post_init__(self) -> None:
         if self.start_epoch < 1:
@@ -64,6 +70,14 @@ class OnlineConfig:
     def epochs(self) -> int:
         """Training epochs of the whole run: offline ones, then one per rollout."""
         return self.start_epoch + math.ceil(self.max_episodes / self.episodes_per_rollout)
+
+    def check_module(self, module: L.LightningModule) -> None:
+        if self.target_return is not None and not module.conditions_on_return:
+            raise ConfigError(
+                f"online.target_return={self.target_return} sets a return-to-go, but "
+                f"{type(module).__name__} does not condition on one: set online.target_return "
+                "null"
+            )
 
     def check_max_epochs(self, max_epochs: int | None) -> None:
         if max_epochs is not None and 0 <= max_epochs < self.epochs:
@@ -84,6 +98,7 @@ class OnlineFinetuning(Callback):
         self.rollout_seconds = 0.0
 
     def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        self.config.check_module(pl_module)
         if not trainer.fast_dev_run:  # its single epoch is checked in on_train_epoch_end
             self.config.check_max_epochs(trainer.max_epochs)
 
@@ -128,10 +143,15 @@ class OnlineFinetuning(Callback):
         was_training = model.training
         model.eval()
         try:
-            records = rollout(pl_module.policy(self.config.temperature), env, ids, act)
+            records = rollout(self._exploration_policy(pl_module), env, ids, act)
         finally:
             model.train(was_training)
         return records
+
+    def _exploration_policy(self, pl_module: L.LightningModule) -> Policy:
+        if self.config.target_return is None:
+            return pl_module.policy(self.config.temperature)
+        return pl_module.policy(self.config.temperature, target_return=self.config.target_return)
 
     def state_dict(self) -> dict[str, Any]:
         return {"episodes_done": self.episodes_done}

@@ -36,6 +36,7 @@ class PolicyModule(L.LightningModule):
     (with ``method`` and ``seed``) and implement ``horizon``, ``context`` and ``policy``."""
 
     batch_kind = "windows"  # see TrajectoryDataModule.batch_kind
+    conditions_on_return = False  # True: policy() takes a target_return (online.target_return)
     observation_config: ObservationConfig
 
     def __init__(self) -> None:
