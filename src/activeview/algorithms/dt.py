@@ -57,8 +57,10 @@ class DecisionTransformerModule(PolicyModule):
             actions lies in [0, log 7 = 1.95]: a target must lie strictly inside, e.g.
             ``0.5 * log 7 = 0.97`` (ODT's -|A| is for continuous actions; below 0 it would
             only drive alpha to 0).
-        temperature_learning_rate: Adam learning rate of log alpha (ODT: 1e-4), without
-            warm-up or weight decay.
+        temperature_learning_rate: Adam learning rate of log alpha, without warm-up or
+            weight decay. Adam moves log alpha by about this much per step: ODT's 1e-4 suits
+            its 10^5 updates; the default 1e-3 lets alpha change several-fold within the
+            10^3 to 10^4 updates of this project's recipes.
     """
 
     conditions_on_return = True
@@ -77,7 +79,7 @@ class DecisionTransformerModule(PolicyModule):
         seed: int = 0,
         augmentation: AugmentationConfig = AugmentationConfig(),
         target_entropy: float | None = None,
-        temperature_learning_rate: float = 1e-4,
+        temperature_learning_rate: float = 1e-3,
     ) -> None:
         super().__init__()
         for name, value in (
