@@ -176,7 +176,8 @@ class DecisionTransformerModule(PolicyModule):
         warmup = partial(warmup_fraction, warmup_steps=self.hparams.warmup_steps)
         schedules = [warmup] * len(groups)
         if self.log_temperature is not None:
-            # ODT's own Adam for the temperature, as a group of the one optimiser.
+            # ODT's own Adam for the temperature, as a group of the one optimiser. Gradient
+            # clipping scales its gradient with the model's; Adam's step barely depends on it.
             groups.append(
                 {
                     "params": [self.log_temperature],
