@@ -1,4 +1,5 @@
 import json
+import re
 
 import gymnasium
 import numpy as np
@@ -210,6 +211,10 @@ def test_quickstart_reuses_a_built_world_and_writes_the_results(
         assert {(r["seed"], r["episodes_available"]) for r in results.values()} == {(0, available)}
         summary = stdout[stdout.index(f"protocol {protocol} (") :]
         assert all(name in summary for name in results)
+        random_row = next(line for line in summary.splitlines() if line.startswith("random "))
+        (interval,) = re.findall(r"(\d+\.\d+) \[(\d+\.\d+), (\d+\.\d+)\]", random_row)
+        point, low, high = map(float, interval)  # x Expert with its bootstrap interval
+        assert low <= point <= high and low < high
     for name in ("reward_histograms.png", "reward_histograms_train_heldout.png"):
         assert (out / name).is_file()
     for name in ("expert_episode.png", "reward_map.png"):

@@ -14,6 +14,8 @@ import argparse
 import os
 from pathlib import Path
 
+import numpy as np
+
 from activeview.cli.evaluate import episode_strip, write_json
 from activeview.data import load_bank
 from activeview.data.build import build_dataset
@@ -21,7 +23,9 @@ from activeview.data.storage import MANIFEST, DatasetError, read_manifest
 from activeview.envs.episodes import HELDOUT_SPLIT
 from activeview.evaluation.evaluate import evaluate, format_table
 from activeview.evaluation.figures import plot_reward_histograms, plot_reward_map
+from activeview.evaluation.metrics import Metrics
 from activeview.evaluation.report import EvaluationReport
+from activeview.evaluation.statistics import ratio_to_reference
 from activeview.policies import REFERENCE_POLICIES
 from activeview.utils.errors import ConfigError
 from activeview.world.config import WorldConfig, load_world_config
@@ -153,16 +157,27 @@ def train_decision_transformers(
 
 
 def format_summary(protocol: str, results: dict[str, EvaluationReport]) -> str:
-    """The protocol, then one line per policy: overall reward, failure rate and the ratio to
-    the Expert."""
-    expert = results["expert"].overall.reward_mean
+    """The protocol, then one line per policy: overall reward, its ratio to the Expert with a
+    95 % bootstrap interval over the episodes, and the failure rate."""
+    expert = results["expert"].overall
     rows = [
         f"protocol {protocol} ({PROTOCOLS[protocol]})",
-        f"{'policy':<18} {'reward':>13} {'x expert':>8} {'failure':>7}",
+        f"{'policy':<18} {'reward':>13} {'x expert [95 % CI]':>20} {'failure':>7}",
     ]
     for name, report in results.items():
         m = report.overall
         reward = f"{m.reward_mean:.2f} ± {m.reward_std:.2f}"
-        ratio = m.reward_mean / expert
-        rows.append(f"{name:<18} {reward:>13} {ratio:>8.2f} {m.failure_rate:>7.3f}")
+        rows.append(
+            f"{name:<18} {reward:>13} {expert_ratio_text(m, expert):>20} {m.failure_rate:>7.3f}"
+        )
     return "\n".join(rows)
+
+
+def expert_ratio_text(metrics: Metrics, expert: Metrics) -> str:
+    """``1.13 [1.06, 1.21]``: mean reward over the Expert's, episodes resampled (2000 times)."""
+    if metrics is expert or metrics.episode_rewards is None or expert.episode_rewards is None:
+        return f"{metrics.reward_mean / expert.reward_mean:.2f}"
+    ratio = ratio_to_reference(
+        np.asarray([metrics.episode_rewards]), np.asarray([expert.episode_rewards])
+    )
+    return f"{ratio.point:.2f} [{ratio.low:.2f}, {ratio.high:.2f}]"
