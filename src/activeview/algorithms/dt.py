@@ -22,7 +22,8 @@ from activeview.training.policy_module import PolicyModule, TrainingDivergedErro
 
 
 class DecisionTransformerModule(PolicyModule):
-    """A :class:`DecisionTransformer` trained on context windows of the trajectory buffer.
+    """A :class:`DecisionTransformer` trained on context windows of the trajectory buffer,
+    conditioned on the return to go (``policy_for_return`` sets the first one).
 
     Args:
         dt: transformer size, context K and horizon T.
@@ -37,6 +38,8 @@ class DecisionTransformerModule(PolicyModule):
         seed: seeds dropout per training step and the validation rollouts, so a resumed run
             is identical.
     """
+
+    conditioned_on_return = True
 
     def __init__(
         self,
@@ -82,6 +85,9 @@ class DecisionTransformerModule(PolicyModule):
 
     def policy(self, temperature: float = 0.0) -> DecisionTransformerPolicy:
         return DecisionTransformerPolicy(self.model, self.hparams.target_return, temperature)
+
+    def policy_for_return(self, target_return: float) -> DecisionTransformerPolicy:
+        return DecisionTransformerPolicy(self.model, target_return)
 
     def exported_network(self) -> tuple[nn.Module, tuple[str, ...]]:
         return self.model, (*STEP_KEYS, *self.observation_keys, "mask")

@@ -3,9 +3,10 @@
 Built on LightningCLI: an experiment YAML has the blocks ``model`` (a LightningModule by class
 path), ``data`` (:class:`TrajectoryDataModule`), ``trainer``, ``online`` (the online stage, null
 for offline training), ``evaluation`` (of the best checkpoint after training, null to skip),
-``tracking`` (MLflow) and ``ckpt_path`` (resume). The data module's context, horizon,
-observation keys, depth range and batch kind are linked from the model, so they are set in one
-place. This module only wires the CLI; :func:`activeview.training.fit.run_fit` does the run.
+``tracking`` (MLflow), ``diagnostics`` (the RTG curve) and ``ckpt_path`` (resume). The data
+module's context, horizon, observation keys, depth range and batch kind are linked from the
+model, so they are set in one place. This module only wires the CLI;
+:func:`activeview.training.fit.run_fit` does the run.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from activeview.tracking import (
 )
 from activeview.training.checkpoints import LAST_CHECKPOINT, checkpoint_callbacks, resume_meta
 from activeview.training.datamodule import TrajectoryDataModule
+from activeview.training.diagnostics import DiagnosticsConfig, RTGSensitivity
 from activeview.training.fit import EvaluationConfig, FitResult, run_fit
 from activeview.training.online import OnlineConfig, OnlineFinetuning
 from activeview.training.signals import StopOnSignal
@@ -57,6 +59,7 @@ class ActiveViewCLI(LightningCLI):
             "--evaluation", type=EvaluationConfig | None, default=EvaluationConfig()
         )
         parser.add_argument("--tracking", type=TrackingConfig, default=TrackingConfig())
+        parser.add_argument("--diagnostics", type=DiagnosticsConfig, default=DiagnosticsConfig())
         parser.add_argument("--ckpt_path", type=str | None, default=None)
         # One seed per run (its MLflow tag): the offline buffer, batches, dropout and rollouts.
         for target in ("data.seed", "model.init_args.seed"):
@@ -89,6 +92,8 @@ class ActiveViewCLI(LightningCLI):
         manifest = read_manifest(Path(self.datamodule.dataset))
         resume = resume_meta(config.ckpt_path, self.model, manifest["world_hash"])
         callbacks = [*(trainer_config.get("callbacks") or []), *self._online_callbacks()]
+        if config.diagnostics.rtg_every_n_epochs:
+            callbacks.append(RTGSensitivity(config.diagnostics))
         if trainer_config.get("fast_dev_run"):
             # A smoke test: Lightning turns logging and checkpointing off, so record no run.
             return self.trainer_class(**trainer_config | {"logger": False, "callbacks": callbacks})
@@ -177,4 +182,5 @@ def fit(args: list[str]) -> FitResult | None:
             config.evaluation,
             config.ckpt_path,
             log_model=config.tracking.log_model,
+            diagnostics=config.diagnostics,
         )

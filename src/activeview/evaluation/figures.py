@@ -1,6 +1,7 @@
 """PNG figures: the views along one episode, one object's reward over a floor plan, the
-distribution of episode rewards of several policies (the paper's Figure 3), and the study's
-charts (grouped bars with error bars, points with intervals).
+distribution of episode rewards of several policies (the paper's Figure 3), a DT's reward
+against its target return, and the study's charts (grouped bars with error bars, points with
+intervals).
 
 Figures are built on ``matplotlib.figure.Figure`` directly (Agg canvas, no pyplot state) with
 fixed pixel sizes, so they render identically in headless runs.
@@ -19,6 +20,7 @@ from matplotlib.patches import Rectangle
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import DEFAULT_MAX_DEPTH
+from activeview.evaluation.diagnostics import RTGCurve
 from activeview.evaluation.metrics import Histogram
 from activeview.evaluation.rollout import Rollout
 from activeview.utils.errors import ConfigError
@@ -172,6 +174,22 @@ def plot_intervals(
         ax.legend(fontsize=7)
     ax.set_yticks(y, list(names))
     ax.set_xlabel(xlabel)
+    return _save(fig, path)
+
+
+def plot_rtg_curve(curve: RTGCurve, path: str | Path, size: tuple[int, int] = (640, 400)) -> Path:
+    """Mean validation return against the target return (the first return-to-go), with the
+    Expert's mean return on the same episodes as a horizontal line."""
+    fig = Figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
+    ax = fig.add_subplot()
+    ax.plot(curve.targets, curve.reward_mean, "o-", label="greedy policy")
+    ax.axhline(curve.expert_reward_mean, color="tab:orange", ls="--", label="Expert")
+    ax.set_xlabel("target return (first return-to-go)")
+    ax.set_ylabel("mean episode reward (val)")
+    ax.set_title(
+        f"Spearman {curve.spearman:.2f}, slope {curve.slope:.3f}, spread {curve.spread:.2f}"
+    )
+    ax.legend(fontsize=8)
     return _save(fig, path)
 
 

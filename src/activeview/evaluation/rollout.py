@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -41,6 +42,13 @@ class Rollout:
         """The episodes selected by ``index`` (a boolean mask or integer indices)."""
         return Rollout(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
 
+    @classmethod
+    def concat(cls, rollouts: Sequence[Rollout]) -> Rollout:
+        """The episodes of ``rollouts`` in order (same horizon)."""
+        return cls(
+            **{f.name: np.concatenate([getattr(r, f.name) for r in rollouts]) for f in fields(cls)}
+        )
+
 
 def rollout(policy: Policy, env: BatchedEnv, episode_ids: np.ndarray, seed: Seed) -> Rollout:
     """Play ``policy`` over the bank episodes ``episode_ids``, all at once, for ``env.horizon``."""
@@ -63,3 +71,17 @@ def rollout(policy: Policy, env: BatchedEnv, episode_ids: np.ndarray, seed: Seed
         matched_detections=np.stack(matched, axis=1),
         class_detections=np.stack(classes, axis=1),
     )
+
+
+def rollout_batches(
+    policy: Policy, env: BatchedEnv, episode_ids: np.ndarray, seed: int, batch_size: int
+) -> Rollout:
+    """:func:`rollout` over ``episode_ids`` in batches of at most ``batch_size`` episodes (to
+    bound memory), batch ``i`` seeded by ``SeedSequence([seed, i])``."""
+    batches = [
+        rollout(
+            policy, env, episode_ids[start : start + batch_size], np.random.SeedSequence([seed, i])
+        )
+        for i, start in enumerate(range(0, len(episode_ids), batch_size))
+    ]
+    return Rollout.concat(batches)

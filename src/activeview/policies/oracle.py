@@ -31,10 +31,26 @@ def solve_finite_horizon(
     value = np.zeros(n_states)  # V_{t+1}, starting from V_T = 0
     actions = np.zeros((horizon, n_states), dtype=np.int8)
     for t in range(horizon - 1, -1, -1):
-        q = (reward + value)[next_state]
+        q = action_values(next_state, reward, value)
         actions[t] = n_actions - 1 - q[:, ::-1].argmax(axis=1)
         value = q.max(axis=1)
     return value, actions
+
+
+def optimal_values(next_state: np.ndarray, reward: np.ndarray, horizon: int) -> np.ndarray:
+    """``(horizon + 1, N)`` float64 optimal returns ``V*_t`` from every state with
+    ``horizon - t`` steps left (``V*_horizon = 0``), for :func:`action_values` at any step."""
+    reward = reward.astype(np.float64)
+    value = np.zeros((horizon + 1, next_state.shape[0]))
+    for t in range(horizon - 1, -1, -1):
+        value[t] = action_values(next_state, reward, value[t + 1]).max(axis=1)
+    return value
+
+
+def action_values(next_state: np.ndarray, reward: np.ndarray, value_next: np.ndarray) -> np.ndarray:
+    """``Q(s, a) = reward[next(s, a)] + value_next[next(s, a)]`` for ``next_state (..., A)``:
+    every state's rows, or only the visited ones'."""
+    return (reward + value_next)[next_state]
 
 
 @dataclass(frozen=True)

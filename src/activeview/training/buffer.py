@@ -169,6 +169,18 @@ def trajectory_weights(
     return weight / total
 
 
+def effective_sample_size(weights: np.ndarray) -> float:
+    """Kish's effective sample size ``1 / sum(p_i^2)`` of sampling weights (N,), normalised
+    here: N when the draws are uniform, 1 when one trajectory takes them all."""
+    p = np.asarray(weights, dtype=np.float64)
+    if p.ndim != 1 or p.size == 0 or not (np.isfinite(p).all() and (p >= 0).all()):
+        raise ValueError(f"expected (N>=1,) finite non-negative weights, got {p!r}")
+    if not p.sum() > 0:
+        raise ValueError("expected weights with a positive sum, got all zeros")
+    p = p / p.sum()
+    return float(1.0 / np.square(p).sum())
+
+
 class TrajectoryBuffer:
     """A trajectory-level FIFO of ``capacity`` trajectories (the paper's buffer of size N).
 

@@ -22,12 +22,17 @@ from activeview.data import load_bank
 from activeview.data.bank import SceneBank
 from activeview.envs import BatchedEnv, select_episodes
 from activeview.evaluation.evaluate import format_table
-from activeview.evaluation.figures import plot_episode, plot_reward_histograms
+from activeview.evaluation.figures import plot_episode, plot_reward_histograms, plot_rtg_curve
 from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.rollout import rollout
 from activeview.tracking import log_file, log_json, log_plot, log_pytorch_model
 from activeview.training.checkpoints import BEST_CHECKPOINT, LAST_CHECKPOINT, load_module
 from activeview.training.datamodule import TrajectoryDataModule
+from activeview.training.diagnostics import (
+    DEFAULT_DIAGNOSTICS,
+    DiagnosticsConfig,
+    module_rtg_curve,
+)
 from activeview.training.online import OFFLINE_CHECKPOINT
 from activeview.training.policy_module import PolicyModule, evaluate_module
 from activeview.training.signals import TrainingStopped, stop_callback, stopped
@@ -80,9 +85,11 @@ def run_fit(
     evaluation: EvaluationConfig | None,
     ckpt_path: str | None = None,
     log_model: bool = True,
+    diagnostics: DiagnosticsConfig = DEFAULT_DIAGNOSTICS,
 ) -> FitResult | None:
-    """Train (resuming from ``ckpt_path``), log the checkpoints and (with ``log_model``) the
-    network as an MLflow model, evaluate; None off rank 0.
+    """Train (resuming from ``ckpt_path``), log the checkpoints, the final model's RTG curve
+    (``diagnostics``) and (with ``log_model``) the network as an MLflow model, evaluate; None
+    off rank 0.
 
     Raises :class:`TrainingStopped` after SIGTERM or SIGINT, with the run marked KILLED.
     """
@@ -107,6 +114,8 @@ def run_fit(
         if path.is_file():
             log_file(logger, path, "checkpoints")
     offline = offline if offline.is_file() else None
+    if diagnostics.rtg_targets and module.conditioned_on_return:
+        log_rtg_curve(logger, module, datamodule, diagnostics.rtg_targets, trainer.global_step)
     if not best.is_file():  # no validation ran (e.g. trainer.limit_val_batches 0)
         best = directory / LAST_CHECKPOINT
     if log_model:
@@ -141,6 +150,20 @@ def log_network(
         output = network(example)
     inputs = {key: value.numpy() for key, value in example.items()}
     log_pytorch_model(logger, network, inputs, output.numpy())
+
+
+def log_rtg_curve(
+    logger: MLFlowLogger,
+    module: PolicyModule,
+    datamodule: TrajectoryDataModule,
+    targets: tuple[float, ...],
+    step: int,
+) -> None:
+    """Log the ``rtg/...`` metrics of ``module``'s RTG curve on the validation episodes at
+    ``step``, and its figure ``figures/val_rtg_curve.png``."""
+    curve = module_rtg_curve(module, datamodule, targets)
+    logger.log_metrics(curve.metrics(), step=step)
+    log_plot(logger, partial(plot_rtg_curve, curve), "figures/val_rtg_curve.png")
 
 
 def evaluate_and_log(

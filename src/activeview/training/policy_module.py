@@ -4,7 +4,9 @@
 the context K, the observation keys and name, the depth range, the batch kind the data module
 must produce, ``policy(temperature)`` and ``hparams.method`` / ``hparams.seed``. Validation
 rolls the greedy policy out on the validation episodes and logs the evaluation metrics, per
-category and overall; checkpoints carry the run record and the online flag.
+category and overall, with the diagnostics of :mod:`activeview.training.diagnostics` (the greedy
+policy is also rolled out on a fixed draw of training-plan episodes); each training epoch logs
+its sampler's effective sample size. Checkpoints carry the run record and the online flag.
 """
 
 from __future__ import annotations
@@ -20,10 +22,12 @@ from activeview.data.bank import SceneBank
 from activeview.envs.batched import BatchedEnv
 from activeview.evaluation.evaluate import evaluate_policy
 from activeview.evaluation.report import EvaluationReport, summarize
-from activeview.evaluation.rollout import Rollout, rollout
+from activeview.evaluation.rollout import Rollout, rollout, rollout_batches
 from activeview.models.encoders import ObservationConfig
 from activeview.policies.base import Policy
+from activeview.training.buffer import trajectory_weights
 from activeview.training.checkpoints import write_meta
+from activeview.training.diagnostics import ValidationReference, sampler_metrics
 from activeview.utils.errors import UserError
 
 
@@ -36,12 +40,14 @@ class PolicyModule(L.LightningModule):
     (with ``method`` and ``seed``) and implement ``horizon``, ``context`` and ``policy``."""
 
     batch_kind = "windows"  # see TrajectoryDataModule.batch_kind
+    conditioned_on_return = False  # whether policy_for_return steers it by a target return
     observation_config: ObservationConfig
 
     def __init__(self) -> None:
         super().__init__()
         self.online = False  # switched on by the online fine-tuning callback
         self._val_rollouts: list[Rollout] = []
+        self._reference: ValidationReference | None = None
 
     @property
     def horizon(self) -> int:
@@ -72,6 +78,11 @@ class PolicyModule(L.LightningModule):
         """The batched policy: greedy at ``temperature`` 0, exploring above."""
         raise NotImplementedError
 
+    def policy_for_return(self, target_return: float) -> Policy:
+        """The greedy policy aiming at ``target_return`` (its first return-to-go); only for
+        modules ``conditioned_on_return``."""
+        raise NotImplementedError(f"{type(self).__name__} is not conditioned on a return")
+
     def exported_network(self) -> tuple[nn.Module, tuple[str, ...]] | None:
         """The network to log as an MLflow model and the batch keys its forward reads
         (None: this method has none to export)."""
@@ -82,6 +93,17 @@ class PolicyModule(L.LightningModule):
         # them, though Lightning draws from the global RNG at other points when it resumes.
         seed = np.random.SeedSequence([self.hparams.seed, self.global_rank, self.global_step])
         torch.manual_seed(int(seed.generate_state(1)[0]))
+
+    def on_train_epoch_start(self) -> None:
+        datamodule = self.trainer.datamodule
+        trajectories = datamodule.buffer.trajectories
+        weights = trajectory_weights(
+            trajectories.reward,
+            datamodule.sampler,
+            datamodule.variance_floor,
+            datamodule.return_temperature,
+        )
+        self.log_dict(sampler_metrics(trajectories, weights))
 
     def on_validation_epoch_start(self) -> None:
         self._val_rollouts = []
@@ -101,8 +123,35 @@ class PolicyModule(L.LightningModule):
             return
         records = gather_rollouts(self, self._val_rollouts)
         report = summarize(self.trainer.datamodule.bank, records, self.hparams.method, "val")
-        self.log_dict(report.metrics("val"), sync_dist=False, rank_zero_only=False)
+        metrics = report.metrics("val")
+        if not self.trainer.sanity_checking:  # its metrics are discarded
+            metrics |= self.diagnose(records)
+        self.log_dict(metrics, sync_dist=False, rank_zero_only=False)
         self._val_rollouts = []
+
+    def diagnose(self, val: Rollout) -> dict[str, float]:
+        """:meth:`ValidationReference.metrics` of the gathered ``val`` rollouts and of the greedy
+        policy on the reference's training-plan episodes (every rank plays all of them)."""
+        datamodule = self.trainer.datamodule
+        if self._reference is None:
+            self._reference = ValidationReference.build(
+                datamodule.bank,
+                datamodule.val_episode_ids,
+                datamodule.train_episode_ids,
+                self.horizon,
+                datamodule.seed,
+            )
+        env = BatchedEnv(
+            datamodule.bank, horizon=self.horizon, max_depth=self.max_depth, images=self.images
+        )
+        train_plans = rollout_batches(
+            self.policy(),
+            env,
+            self._reference.train_ids,
+            self.hparams.seed,
+            datamodule.val_batch_size,
+        )
+        return self._reference.metrics(val, train_plans)
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["online"] = self.online
@@ -139,12 +188,7 @@ def evaluate_module(
 
 def gather_rollouts(module: L.LightningModule, rollouts: list[Rollout]) -> Rollout:
     """This rank's rollouts joined, then every rank's (in rank order) under DDP."""
-    local = Rollout(
-        **{
-            name: np.concatenate([getattr(r, name) for r in rollouts])
-            for name in Rollout.__dataclass_fields__
-        }
-    )
+    local = Rollout.concat(rollouts)
     if module.trainer.world_size == 1:
         return local
     # Gloo has no int16 (the detection counts): integers travel as int64, then cast back.

@@ -1,0 +1,179 @@
+"""What a policy's rollouts say beyond its reward: against the Expert, the Oracle, and its target.
+
+- The x-Expert ratio is a policy's mean return over the Expert's on the same episodes. Raw
+  rewards do not compare across floor plans (some plans are easier), the ratio does, so the
+  ratio on training plans minus the ratio on validation plans is the generalisation gap.
+- The Oracle's values ``V*_t`` (backward induction over the targets' pose graphs) give each
+  visited state's optimal actions: *agreement* is the share of steps whose action is among them
+  (ties are compared by value, so any of several optimal actions agrees) and *regret* is the
+  optimal return from the start pose minus the return collected.
+- The RTG curve is a return-conditioned policy's reward as a function of its target return,
+  with summaries of how much the target steers it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from activeview.data.bank import SceneBank
+from activeview.envs.batched import BatchedEnv
+from activeview.evaluation.rollout import Rollout, rollout, rollout_batches
+from activeview.policies.base import Policy
+from activeview.policies.heuristic import ExpertPolicy
+from activeview.policies.oracle import optimal_values, target_graph
+
+# Returns are sums of float32 rewards: values this close to the best are ties.
+TIE_TOLERANCE = 1e-6
+
+
+def expert_returns(bank: SceneBank, episode_ids: np.ndarray, horizon: int) -> np.ndarray:
+    """(E,) float64 returns of the Expert on ``episode_ids`` (it is deterministic: compute once)."""
+    env = BatchedEnv(bank, horizon=horizon, images=False)
+    return rollout(ExpertPolicy(), env, episode_ids, 0).total_reward
+
+
+def x_expert(returns: np.ndarray, expert: np.ndarray) -> float:
+    """Mean return over the Expert's mean return on the same episodes (NaN when the Expert's
+    is not positive: no ratio exists)."""
+    reference = float(np.mean(expert))
+    return float(np.mean(returns)) / reference if reference > 0 else float("nan")
+
+
+@dataclass(frozen=True)
+class OracleValues:
+    """The Oracle's optimal values on the (plan, slot) targets of a set of bank episodes.
+
+    The state of bank episode ``e`` at pose ``p`` is ``p + pose_shift[e]``, for the episodes
+    marked ``solved`` (the lookups refuse others).
+    """
+
+    next_state: np.ndarray  # (N, A) int64
+    reward: np.ndarray  # (N,) float64, collected on arriving at a state
+    value: np.ndarray  # (T + 1, N) float64, V*_t with T - t steps left
+    pose_shift: np.ndarray  # (len(bank.episodes),) int64, per bank episode id
+    solved: np.ndarray  # (len(bank.episodes),) bool
+
+    @classmethod
+    def build(cls, bank: SceneBank, episode_ids: np.ndarray, horizon: int) -> OracleValues:
+        """Solve the targets of ``episode_ids`` for ``horizon`` steps (each target once)."""
+        ids = np.unique(episode_ids)
+        plan = bank.pose_plan[bank.episodes.pose[ids]].astype(np.int64)
+        pairs, target = np.unique(
+            np.stack([plan, bank.episodes.slot[ids].astype(np.int64)], axis=1),
+            axis=0,
+            return_inverse=True,
+        )
+        graph = target_graph(bank, pairs[:, 0], pairs[:, 1])
+        pose_shift = np.zeros(len(bank.episodes), dtype=np.int64)
+        pose_shift[ids] = graph.pose_shift[target.reshape(-1)]
+        solved = np.zeros(len(bank.episodes), dtype=bool)
+        solved[ids] = True
+        return cls(
+            next_state=graph.next_state,
+            reward=graph.reward.astype(np.float64),
+            value=optimal_values(graph.next_state, graph.reward, horizon),
+            pose_shift=pose_shift,
+            solved=solved,
+        )
+
+    @property
+    def horizon(self) -> int:
+        return self.value.shape[0] - 1
+
+    def states(self, records: Rollout) -> np.ndarray:
+        """(E, T + 1) states of the rollout's poses."""
+        if records.action.shape[1] != self.horizon:
+            raise ValueError(
+                f"the Oracle was solved for {self.horizon} steps, the rollout has "
+                f"{records.action.shape[1]}"
+            )
+        if not self.solved[records.episode].all():
+            raise ValueError("the rollout holds episodes the Oracle was not solved for")
+        return records.pose + self.pose_shift[records.episode][:, None]
+
+    def agreement(self, records: Rollout) -> float:
+        """Share of the rollout's steps whose action is optimal at the state and step."""
+        state = self.states(records)[:, :-1]
+        reached = self.next_state[state]  # (E, T, A)
+        steps_left = np.arange(1, self.horizon + 1)[None, :, None]
+        q = self.reward[reached] + self.value[steps_left, reached]
+        chosen = np.take_along_axis(q, records.action[..., None], axis=2)[..., 0]
+        return float(np.mean(chosen >= q.max(axis=2) - TIE_TOLERANCE))
+
+    def optimal_return(self, records: Rollout) -> np.ndarray:
+        """(E,) the Oracle's return from each episode's start pose."""
+        return self.value[0, self.states(records)[:, 0]]
+
+    def regret(self, records: Rollout) -> float:
+        """Mean of the optimal return minus the return collected (>= 0)."""
+        return float(np.mean(self.optimal_return(records) - records.total_reward))
+
+
+@dataclass(frozen=True)
+class RTGCurve:
+    """A return-conditioned policy's mean return at each target return (its first RTG)."""
+
+    targets: np.ndarray  # (G,) float64, increasing
+    reward_mean: np.ndarray  # (G,) float64
+    expert_reward_mean: float  # the Expert's on the same episodes
+
+    @property
+    def spearman(self) -> float:
+        """Rank correlation of reward with target: 1 = a higher target always pays more, 0
+        when the reward does not change with the target (the target does not steer at all)."""
+        if self.targets.size < 2:
+            return float("nan")
+        if np.ptp(self.reward_mean) == 0:
+            return 0.0
+        return float(stats.spearmanr(self.targets, self.reward_mean).statistic)
+
+    @property
+    def slope(self) -> float:
+        """Least-squares reward gained per unit of target return."""
+        if self.targets.size < 2:
+            return float("nan")
+        if np.ptp(self.reward_mean) == 0:
+            return 0.0  # exactly, where the fit leaves rounding noise
+        return float(np.polyfit(self.targets, self.reward_mean, 1)[0])
+
+    @property
+    def spread(self) -> float:
+        """Largest minus smallest mean return over the targets."""
+        return float(np.ptp(self.reward_mean))
+
+    def metrics(self, prefix: str = "rtg") -> dict[str, float]:
+        """``<prefix>/val_reward_<target>`` per target and the summaries."""
+        curve = {
+            f"{prefix}/val_reward_{target:g}": float(reward)
+            for target, reward in zip(self.targets, self.reward_mean, strict=True)
+        }
+        return curve | {
+            f"{prefix}/spearman": self.spearman,
+            f"{prefix}/slope": self.slope,
+            f"{prefix}/spread": self.spread,
+        }
+
+
+def rtg_curve(
+    policy_for: Callable[[float], Policy],
+    env: BatchedEnv,
+    episode_ids: np.ndarray,
+    targets: Sequence[float],
+    seed: int,
+    batch_size: int,
+) -> RTGCurve:
+    """The :class:`RTGCurve` of the policies ``policy_for(target)`` on ``episode_ids``, the
+    Expert's mean return beside it; each target replays the same episodes and seeds."""
+    rewards = [
+        rollout_batches(policy_for(target), env, episode_ids, seed, batch_size).total_reward.mean()
+        for target in targets
+    ]
+    return RTGCurve(
+        targets=np.asarray(targets, dtype=np.float64),
+        reward_mean=np.asarray(rewards, dtype=np.float64),
+        expert_reward_mean=float(expert_returns(env.bank, episode_ids, env.horizon).mean()),
+    )
