@@ -329,6 +329,11 @@ def test_every_baseline_config_trains_validates_and_evaluates(
     (run,) = find_runs(store_uri(tracking_root), config["tracking"]["experiment"])
     assert run.tags["method"] == report.policy
     assert "val/reward_mean" in run.metrics and "test/reward_mean" in run.metrics
+    # The diagnostics of every policy module; the RTG curve only of return-conditioned ones.
+    diagnostics = {"data/sampler_ess", "val/x_expert", "val/oracle_agreement", "val/regret"}
+    assert diagnostics | {"train_plans/x_expert", "generalisation_gap"} <= set(run.metrics)
+    assert not any(key.startswith("rtg/") for key in run.metrics)
+    assert "figures/val_rtg_curve.png" not in run.artifacts
     if config["online"] is not None:
         assert run.metrics["online/episodes"] == 4
     checkpoint = tracking_root / "checkpoints" / run.run_id / report.checkpoint

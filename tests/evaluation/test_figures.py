@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from activeview.envs import BatchedEnv
-from activeview.evaluation import plot_episode, plot_reward_map, rollout
+from activeview.evaluation import plot_episode, plot_reward_map, plot_rtg_curve, rollout
+from activeview.evaluation.diagnostics import RTGCurve
 from activeview.policies import ExpertPolicy
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -41,3 +42,9 @@ def test_reward_map_of_an_empty_slot_is_an_error(scene_bank, tmp_path):
     empty = dataclasses.replace(scene_bank, object_class=np.full_like(scene_bank.object_class, -1))
     with pytest.raises(ValueError, match="holds no object"):
         plot_reward_map(empty, plan=0, slot=0, path=tmp_path / "map.png")
+
+
+def test_rtg_curve_is_a_png_of_its_size(tmp_path):
+    curve = RTGCurve(np.array([2.0, 6.0, 10.0]), np.array([1.0, 1.5, 1.2]), expert_reward_mean=1.4)
+    image = read_png(plot_rtg_curve(curve, tmp_path / "rtg.png", size=(320, 200)))
+    assert image.shape[:2] == (200, 320) and image.std() > 0

@@ -11,6 +11,7 @@ from activeview.evaluation.figures import (
     plot_intervals,
     plot_reward_histograms,
     plot_reward_map,
+    plot_rtg_curve,
 )
 from activeview.evaluation.metrics import (
     FAILURE_RETURN,
@@ -42,6 +43,7 @@ __all__ = [
     "plot_intervals",
     "plot_reward_histograms",
     "plot_reward_map",
+    "plot_rtg_curve",
     "ratio_to_reference",
     "rollout",
     "sample_episodes",
