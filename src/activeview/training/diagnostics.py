@@ -59,7 +59,8 @@ class DiagnosticsConfig:
         targets = np.asarray(self.rtg_targets, dtype=np.float64)
         if not np.isfinite(targets).all() or (np.diff(targets) <= 0).any():
             raise ValueError(
-                f"diagnostics.rtg_targets must be finite and increasing, got {list(targets)}"
+                f"diagnostics.rtg_targets must be finite and increasing, got "
+                f"{list(self.rtg_targets)}"
             )
         if self.rtg_every_n_epochs < 0:
             raise ValueError(
