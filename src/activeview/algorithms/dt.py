@@ -33,7 +33,8 @@ from activeview.world.catalog import N_ACTIONS
 
 
 class DecisionTransformerModule(PolicyModule):
-    """A :class:`DecisionTransformer` trained on context windows of the trajectory buffer.
+    """A :class:`DecisionTransformer` trained on context windows of the trajectory buffer,
+    conditioned on the return to go (``policy(target_return=...)`` sets the first one).
 
     Args:
         dt: transformer size, context K and horizon T.
