@@ -16,35 +16,49 @@ from activeview.envs.batched import Info, Observation
 from activeview.policies.base import Seed
 
 
-def finite_horizon_q(next_state: np.ndarray, reward: np.ndarray, horizon: int) -> np.ndarray:
-    """Optimal action values ``(horizon, N, A)`` float64 by backward induction.
-
-    ``next_state (N, A)`` is the state each action reaches and ``reward (N,)`` is collected on
-    arriving at a state; ``q[t, s, a]`` is the best return of acting ``a`` in ``s`` at step
-    ``t`` (``horizon - t`` steps left) and optimally afterwards.
-    """
-    reward = reward.astype(np.float64)
-    value = np.zeros(next_state.shape[0])  # V_{t+1}, starting from V_T = 0
-    q = np.zeros((horizon, *next_state.shape))
-    for t in range(horizon - 1, -1, -1):
-        q_t = (reward + value)[next_state]
-        q[t] = q_t
-        value = q_t.max(axis=1)
-    return q
-
-
 def solve_finite_horizon(
     next_state: np.ndarray, reward: np.ndarray, horizon: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Optimal return ``(N,)`` from every state and optimal actions ``(horizon, N)`` int8.
 
-    ``actions[t, s]`` is optimal at step ``t`` of :func:`finite_horizon_q`. Ties go to the
-    highest action index, so Stop wins over any move that reaches an equally good outcome.
+    ``next_state (N, A)`` is the state each action reaches and ``reward (N,)`` is collected on
+    arriving at a state. ``actions[t, s]`` is optimal at step ``t`` (``horizon - t`` steps
+    left). Ties go to the highest action index, so Stop wins over any move that reaches an
+    equally good outcome.
     """
-    q = finite_horizon_q(next_state, reward, horizon)
-    n_actions = next_state.shape[1]
-    actions = (n_actions - 1 - q[:, :, ::-1].argmax(axis=2)).astype(np.int8)
-    return q[0].max(axis=1), actions
+    n_states, n_actions = next_state.shape
+    reward = reward.astype(np.float64)
+    value = np.zeros(n_states)  # V_{t+1}, starting from V_T = 0
+    actions = np.zeros((horizon, n_states), dtype=np.int8)
+    for t in range(horizon - 1, -1, -1):
+        q = action_values(next_state, reward, value)
+        actions[t] = n_actions - 1 - q[:, ::-1].argmax(axis=1)
+        value = q.max(axis=1)
+    return value, actions
+
+
+def optimal_values(next_state: np.ndarray, reward: np.ndarray, horizon: int) -> np.ndarray:
+    """``(horizon + 1, N)`` float64 optimal returns ``V*_t`` from every state with
+    ``horizon - t`` steps left (``V*_horizon = 0``), for :func:`action_values` at any step."""
+    reward = reward.astype(np.float64)
+    value = np.zeros((horizon + 1, next_state.shape[0]))
+    for t in range(horizon - 1, -1, -1):
+        value[t] = action_values(next_state, reward, value[t + 1]).max(axis=1)
+    return value
+
+
+def action_values(next_state: np.ndarray, reward: np.ndarray, value_next: np.ndarray) -> np.ndarray:
+    """``Q(s, a) = reward[next(s, a)] + value_next[next(s, a)]`` for ``next_state (..., A)``:
+    every state's rows, or only the visited ones'."""
+    return (reward + value_next)[next_state]
+
+
+def finite_horizon_q(next_state: np.ndarray, reward: np.ndarray, horizon: int) -> np.ndarray:
+    """``(horizon, N, A)`` float64 optimal action values ``Q*_t`` of every state: the best
+    return of each action at step ``t`` followed by optimal play (a privileged teacher's)."""
+    value = optimal_values(next_state, reward, horizon)
+    reward = reward.astype(np.float64)
+    return np.stack([action_values(next_state, reward, value[t + 1]) for t in range(horizon)])
 
 
 @dataclass(frozen=True)

@@ -181,7 +181,9 @@ def expert_report(spec: AblationFile, like: EvaluationReport) -> EvaluationRepor
     return evaluate(bank, "expert", like.split, episodes, like.seed or 0, like.horizon)
 
 
-def episode_matrix(reports: Sequence[EvaluationReport], category: str | None) -> np.ndarray:
+def episode_matrix(
+    reports: Sequence[EvaluationReport], category: str | None, lever: str = "the Expert"
+) -> np.ndarray:
     """(runs, episodes) rewards of one category (None: every episode), for the bootstrap."""
     rows = [
         np.concatenate(
@@ -193,6 +195,11 @@ def episode_matrix(reports: Sequence[EvaluationReport], category: str | None) ->
         )
         for report in reports
     ]
+    if len({row.shape for row in rows}) > 1:
+        raise ConfigError(
+            f"{lever}: its runs were evaluated on other episodes than each other (episode "
+            f"counts {sorted({row.size for row in rows})}): evaluate every fit on the same ones"
+        )
     return np.stack(rows)
 
 
@@ -211,11 +218,16 @@ def ablation_table(
         reward = SeedSummary(tuple(r.overall.reward_mean for r in runs), len(spec.seeds))
         failure = SeedSummary(tuple(r.overall.failure_rate for r in runs), len(spec.seeds))
         ratio = ratio_to_reference(
-            episode_matrix(runs, None), reference, "mean", boot.reps, boot.confidence, boot.seed
+            episode_matrix(runs, None, name),
+            reference,
+            "mean",
+            boot.reps,
+            boot.confidence,
+            boot.seed,
         )
         per_category = [
             ratio_to_reference(
-                episode_matrix(runs, c),
+                episode_matrix(runs, c, name),
                 episode_matrix([expert], c),
                 "mean",
                 boot.reps,

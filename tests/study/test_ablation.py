@@ -1,0 +1,77 @@
+"""Lever ablations: the file is checked whole, fits are planned per lever and seed, the table is
+each row's multiple of the Expert on the same episodes."""
+
+import pytest
+
+from activeview.evaluation.evaluate import evaluate
+from activeview.study.ablation import ablation_table, load_ablation, plan_fits
+from activeview.utils.errors import ConfigError
+
+CONFIG = "configs/experiment/quickstart_cached.yaml"
+
+
+def write(tmp_path, text: str):
+    path = tmp_path / "ablation.yaml"
+    path.write_text(text)
+    return path
+
+
+def spec(tmp_path, levers: str = f"  base: {{config: {CONFIG}}}\n", extra: str = ""):
+    text = f"dataset: data/quickstart\nexperiment: lever-test\nseeds: [0, 1, 2]\n{extra}levers:\n"
+    return load_ablation(write(tmp_path, text + levers))
+
+
+def test_the_shipped_ablation_plans_one_fit_per_lever_and_seed():
+    ablation = load_ablation("configs/ablation/quickstart.yaml")
+    fits = plan_fits(ablation)
+    assert len(fits) == len(ablation.levers) * len(ablation.seeds)
+    assert len({fit.label for fit in fits}) == len(fits)
+    teacher = next(fit for fit in fits if fit.method == "oracle-teacher" and fit.seed == 2)
+    assert teacher.args[teacher.args.index("--seed_everything") + 1] == "2"
+    mixture = next(fit for fit in fits if fit.method == "behaviour-mixture")
+    assert '{"oracle": 0.5, "expert": 0.5}' in mixture.args
+
+
+@pytest.mark.parametrize(
+    ("levers", "message"),
+    [
+        ("  base: {config: configs/experiment/absent.yaml}\n", "levers.base.config .* not exist"),
+        (
+            f"  base: {{config: {CONFIG}, overrides: {{seed_everything: 3}}}}\n",
+            r"levers.base.overrides sets \['seed_everything'\]",
+        ),
+        (f"  base: {{config: {CONFIG}, colour: red}}\n", "colour"),
+    ],
+)
+def test_a_bad_lever_is_refused_naming_it(tmp_path, levers, message):
+    with pytest.raises(ConfigError, match=message):
+        spec(tmp_path, levers)
+
+
+def test_rows_are_multiples_of_the_expert_on_the_same_episodes(tmp_path, scene_bank):
+    ablation = spec(
+        tmp_path,
+        f"  expert: {{config: {CONFIG}}}\n  random: {{config: {CONFIG}}}\n"
+        f"  missing: {{config: {CONFIG}}}\n",
+    )
+    expert = evaluate(scene_bank, "expert", "test", 200, 0)
+    randoms = [evaluate(scene_bank, "random", "test", 200, 0)] * 3  # fits share the episodes
+    table = ablation_table(
+        ablation, {"expert": [expert] * 3, "random": randoms, "missing": []}, expert
+    )
+    expert_row, random_row, missing_row = table.rows
+    assert expert_row[3].startswith("1.00 [") and expert_row[-1] == "1.00"
+    ratio = sum(r.overall.reward_mean for r in randoms) / 3 / expert.overall.reward_mean
+    assert random_row[3].startswith(f"{ratio:.2f} [")
+    low, high = (float(x) for x in random_row[3].split("[")[1].rstrip("]").split(", "))
+    assert low <= ratio <= high
+    assert missing_row[1] == "0/3" and [r["lever"] for r in table.records] == ["expert", "random"]
+    assert len(table.header) == len(expert_row)
+
+
+def test_runs_evaluated_on_other_episodes_are_refused(tmp_path, scene_bank):
+    ablation = spec(tmp_path)
+    expert = evaluate(scene_bank, "expert", "test", 200, 0)
+    other = evaluate(scene_bank, "expert", "test", 150, 0)
+    with pytest.raises(ConfigError, match="base: its runs were evaluated on other episodes"):
+        ablation_table(ablation, {"base": [expert, other]}, expert)
