@@ -26,6 +26,7 @@ from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.statistics import ratio_to_reference
 from activeview.study.launchers import LocalLauncher, Outcome, Store
 from activeview.study.presets import PlannedRun, fit_args, run_config_hash
+from activeview.study.reproduce import PROGRESS_BAR
 from activeview.study.results import BootstrapConfig, SeedSummary, Table
 from activeview.tracking import (
     TrackingConfig,
@@ -37,6 +38,7 @@ from activeview.tracking import (
     resolve_tracking_uri,
 )
 from activeview.utils.config import from_mapping, load_yaml
+from activeview.utils.environment import environment_variable
 from activeview.utils.errors import ConfigError
 
 
@@ -164,13 +166,14 @@ def read_reports(spec: AblationFile) -> dict[str, list[EvaluationReport]]:
     done = finished_fits(store, plan)
     client = store.client
     reports: dict[str, list[EvaluationReport]] = {name: [] for name in spec.levers}
-    for run in plan:
-        run_id = done.get(run.label)
-        if run_id is None:
-            continue
-        split = client.get_run(run_id).data.params.get("evaluation.split", "test")
-        text = client.download_artifacts(run_id, f"evaluation/{split}.json")
-        reports[run.method].append(EvaluationReport.from_json(json.loads(Path(text).read_text())))
+    with environment_variable(PROGRESS_BAR, "false"):
+        for run in plan:
+            run_id = done.get(run.label)
+            if run_id is None:
+                continue
+            split = client.get_run(run_id).data.params.get("evaluation.split", "test")
+            text = Path(client.download_artifacts(run_id, f"evaluation/{split}.json")).read_text()
+            reports[run.method].append(EvaluationReport.from_json(json.loads(text)))
     return reports
 
 
