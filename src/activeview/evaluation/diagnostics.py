@@ -95,14 +95,28 @@ class OracleValues:
             raise ValueError("the rollout holds episodes the Oracle was not solved for")
         return records.pose + self.pose_shift[records.episode][:, None]
 
+    def action_values(self, episode: np.ndarray, pose: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """(M, A) float64 ``Q*_step`` at each ``pose`` for the target of bank ``episode``: the
+        best return of each action there with ``T - step`` steps left (a teacher's labels)."""
+        if not self.solved[episode].all():
+            raise ValueError(
+                "the Oracle was not solved for some of these episodes' targets: it covers the "
+                "episodes it was built from"
+            )
+        reached = self.next_state[pose + self.pose_shift[episode]]  # (M, A)
+        return self.reward[reached] + self.value[step[:, None] + 1, reached]
+
     def agreement(self, records: Rollout) -> float:
         """Share of the rollout's steps whose action is optimal at the state and step."""
-        state = self.states(records)[:, :-1]
-        reached = self.next_state[state]  # (E, T, A)
-        steps_left = np.arange(1, self.horizon + 1)[None, :, None]
-        q = self.reward[reached] + self.value[steps_left, reached]
-        chosen = np.take_along_axis(q, records.action[..., None], axis=2)[..., 0]
-        return float(np.mean(chosen >= q.max(axis=2) - TIE_TOLERANCE))
+        self.states(records)  # checks the horizon and the episodes
+        n, horizon = records.action.shape
+        q = self.action_values(
+            np.repeat(records.episode, horizon),
+            records.pose[:, :-1].reshape(-1),
+            np.tile(np.arange(horizon), n),
+        )
+        chosen = q[np.arange(q.shape[0]), records.action.reshape(-1)]
+        return float(np.mean(chosen >= q.max(axis=1) - TIE_TOLERANCE))
 
     def optimal_return(self, records: Rollout) -> np.ndarray:
         """(E,) the Oracle's return from each episode's start pose."""

@@ -53,14 +53,6 @@ def action_values(next_state: np.ndarray, reward: np.ndarray, value_next: np.nda
     return (reward + value_next)[next_state]
 
 
-def finite_horizon_q(next_state: np.ndarray, reward: np.ndarray, horizon: int) -> np.ndarray:
-    """``(horizon, N, A)`` float64 optimal action values ``Q*_t`` of every state: the best
-    return of each action at step ``t`` followed by optimal play (a privileged teacher's)."""
-    value = optimal_values(next_state, reward, horizon)
-    reward = reward.astype(np.float64)
-    return np.stack([action_values(next_state, reward, value[t + 1]) for t in range(horizon)])
-
-
 @dataclass(frozen=True)
 class TargetGraph:
     """The pose graphs of K (plan, slot) targets, concatenated: state = pose + ``pose_shift``."""

@@ -31,6 +31,7 @@ from activeview.envs.episodes import (
     episode_ids,
     select_episodes,
 )
+from activeview.evaluation.diagnostics import OracleValues
 from activeview.evaluation.evaluate import sample_episodes
 from activeview.policies import POLICIES
 from activeview.training.buffer import (
@@ -40,7 +41,6 @@ from activeview.training.buffer import (
     trajectory_weights,
 )
 from activeview.training.collect import collect_trajectories
-from activeview.training.teacher import TEACHERS, OracleTeacher, oracle_teacher
 from activeview.training.windows import (
     IMAGE_KEYS,
     OBSERVATION_KEYS,
@@ -90,7 +90,7 @@ class WindowStream(IterableDataset):
         spec: WindowSpec,
         seed: int,
         position: Callable[[], tuple[int, int]],
-        teacher: OracleTeacher | None = None,
+        teacher: OracleValues | None = None,
     ) -> None:
         self.bank = bank
         self.teacher = teacher
@@ -168,6 +168,9 @@ def behaviour_counts(shares: Sequence[float], n: int) -> list[int]:
     counts[np.argsort(counts - exact, kind="stable")[: n - counts.sum()]] += 1
     return counts.tolist()
 
+
+# Privileged teachers of data.teacher (beyond the paper): labels for every buffer state.
+TEACHERS = ("oracle",)
 
 STREAMS = {"windows": WindowStream, "transitions": TransitionStream, "episodes": EpisodeStream}
 
@@ -290,7 +293,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self._check_config(buffer_size)
         self.buffer = TrajectoryBuffer(buffer_size)
         self.bank: SceneBank | None = None
-        self.oracle_teacher: OracleTeacher | None = None
+        self.oracle_teacher: OracleValues | None = None
         self.train_episode_ids: np.ndarray | None = None
         self.heldout_episode_ids: np.ndarray | None = None
         self.val_episode_ids: np.ndarray | None = None
@@ -344,7 +347,8 @@ class TrajectoryDataModule(L.LightningDataModule):
         if len(self.buffer) == 0:
             self.buffer.extend(self._collect_offline(bank))
         if self.teacher is not None:
-            self.oracle_teacher = oracle_teacher(bank, self.train_episode_ids, self.horizon)
+            # The Oracle solved once for every training target: any buffer state gets its Q*.
+            self.oracle_teacher = OracleValues.build(bank, self.train_episode_ids, self.horizon)
         self.bank = bank
 
     def _collect_offline(self, bank: SceneBank) -> Trajectories:

@@ -15,8 +15,8 @@ import torch
 from activeview.data.bank import SceneBank
 from activeview.data.features import FEATURE_ENCODERS, attached_features, cached_name
 from activeview.envs.batched import TARGET_FIELDS, target_observation
+from activeview.evaluation.diagnostics import OracleValues
 from activeview.training.buffer import Trajectories, returns_to_go
-from activeview.training.teacher import OracleTeacher
 
 WINDOW_STARTS = ("full", "all")
 OBSERVATION_KEYS = ("rgb", "depth", "target", "target_class")
@@ -85,7 +85,7 @@ def gather_batch(
     context: int,
     keys: Sequence[str],
     max_depth: float,
-    teacher: OracleTeacher | None = None,
+    teacher: OracleValues | None = None,
 ) -> dict[str, torch.Tensor]:
     """Steps ``start .. min(start + K, T) - 1`` of the trajectories ``traj`` as a batch of B.
 
@@ -94,7 +94,7 @@ def gather_batch(
     (B,K,1,H,W) float16 metres clipped to ``max_depth``, ``target`` (B,K,9) float32 (the env's
     ``TARGET_FIELDS``: detector box and score, visible box), ``target_class`` (B,K) int64 and
     ``cached:<encoder>`` (B,K,F) float16 (the bank's attached features of those views); with a
-    ``teacher``, ``teacher_q`` (B,K,A) float32, its action values at each step's state.
+    ``teacher``, ``teacher_q`` (B,K,A) float32, the Oracle's ``Q*`` at each step's state.
     Observation j of a window is the env's observation at the pose its step starts from.
     Windows that run past the horizon are left-padded: padded positions hold zeros everywhere
     and ``mask`` False.
@@ -146,7 +146,8 @@ def gather_batch(
         out[key] = np.zeros((batch, context, features.shape[1]), dtype=features.dtype)
         out[key][mask] = features
     if teacher is not None:
-        values = teacher.action_values(pose, slot, step[mask])
+        episode = np.broadcast_to(trajectories.episode[rows], (batch, context))[mask]
+        values = teacher.action_values(episode, pose, step[mask])
         out["teacher_q"] = np.zeros((batch, context, values.shape[1]), dtype=np.float32)
         out["teacher_q"][mask] = values
     return to_tensors(out, max_depth)
