@@ -3,6 +3,7 @@ each row's multiple of the Expert on the same episodes."""
 
 import pytest
 
+from activeview.cli.main import main
 from activeview.evaluation.evaluate import evaluate
 from activeview.study.ablation import ablation_table, load_ablation, plan_fits
 from activeview.utils.errors import ConfigError
@@ -75,3 +76,10 @@ def test_runs_evaluated_on_other_episodes_are_refused(tmp_path, scene_bank):
     other = evaluate(scene_bank, "expert", "test", 150, 0)
     with pytest.raises(ConfigError, match="base: its runs were evaluated on other episodes"):
         ablation_table(ablation, {"base": [expert, other]}, expert)
+
+
+def test_the_command_names_a_missing_ablation_file_in_one_line(tmp_path, capsys):
+    code = main(["ablation", "--config", str(tmp_path / "absent.yaml"), "--out", str(tmp_path)])
+    error = capsys.readouterr().err.strip()
+    assert code == 2 and error.startswith("error: ") and "absent.yaml" in error
+    assert len(error.splitlines()) == 1
