@@ -8,7 +8,6 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-import activeview.cli.fit as fit_module
 from activeview.algorithms.dt import DecisionTransformerModule, warmup_fraction
 from activeview.cli.fit import fit
 from activeview.cli.main import main
@@ -99,20 +98,6 @@ def test_bad_teacher_settings_are_refused_by_name(kwargs, message):
 def test_the_learning_rate_warms_up_linearly_then_stays():
     assert [warmup_fraction(step, 4) for step in range(6)] == [0.25, 0.5, 0.75, 1.0, 1.0, 1.0]
     assert warmup_fraction(0, 0) == 1.0
-
-
-@pytest.fixture
-def built(monkeypatch) -> list:
-    """The LightningCLI objects ``fit`` builds, in order (trainer, model, datamodule)."""
-    clis = []
-    build = fit_module.build_cli
-
-    def capture(args):
-        clis.append(build(args))
-        return clis[-1]
-
-    monkeypatch.setattr(fit_module, "build_cli", capture)
-    return clis
 
 
 def test_a_fast_dev_run_of_the_offline_stage_trains_one_step_and_records_nothing(

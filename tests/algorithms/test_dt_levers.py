@@ -10,7 +10,6 @@ import pytest
 import torch
 
 import activeview.algorithms.dt as dt_module
-import activeview.cli.fit as fit_module
 import activeview.training.online as online_module
 from activeview.algorithms.dqn import DQNModule
 from activeview.algorithms.dt import DecisionTransformerModule
@@ -125,19 +124,6 @@ def test_an_exploration_return_reaches_the_dt_policy_and_is_refused_for_markov_m
     OnlineConfig().check_module(dqn)
     with pytest.raises(ConfigError, match="DQNModule does not condition on one"):
         OnlineConfig(target_return=20.0).check_module(dqn)
-
-
-@pytest.fixture
-def built(monkeypatch) -> list:
-    clis = []
-    build = fit_module.build_cli
-
-    def capture(args):
-        clis.append(build(args))
-        return clis[-1]
-
-    monkeypatch.setattr(fit_module, "build_cli", capture)
-    return clis
 
 
 def test_a_tiny_fit_with_every_lever_on_trains_rolls_out_and_evaluates(
