@@ -2,11 +2,11 @@
 
 Builds the world if missing, evaluates the reference policies, trains DT-Online-Expert (whose
 offline stage is DT-Offline) with ``activeview fit`` (by default ``quickstart_teacher.yaml``:
-beyond the paper, the Oracle as a teacher on cached features, computed on first use), evaluates every policy on the same
-episodes under both protocols (``test``: the unseen floor plans, the headline;
-``train-heldout``: the paper's, the training plans from start poses training never started
-from), and writes every report to ``results.json`` (``{protocol: {policy: report}}``) with
-figures beside it.
+beyond the paper, the Oracle as a teacher on cached features, computed on first use),
+evaluates every policy on the same episodes under both protocols (``test``: the unseen floor
+plans, the headline; ``train-heldout``: the paper's, the training plans from start poses
+training never started from), and writes every report to ``results.json`` (``{protocol:
+{policy: report}}``) with figures beside it.
 """
 
 from __future__ import annotations
