@@ -1,0 +1,12 @@
+# The default world (20 training plans per category), 3 seeds, the same 1000 test episodes:
+#   activeview dataset build --world configs/world/default.yaml --out data/default --workers 2
+#   activeview ablation --config configs/ablation/default.yaml --out reports/default
+# Each fit computes the cached features on first use (about 6 minutes for 257,364 views here).
+dataset: data/default
+experiment: default-levers
+workers: 2
+seeds: [0, 1, 2]
+levers:
+  oracle-teacher:
+    config: configs/experiment/quickstart_teacher.yaml
+    note: quickstart_teacher.yaml as it is (its budget, all four categories in one model)
