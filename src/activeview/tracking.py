@@ -27,7 +27,7 @@ import tempfile
 import urllib.error
 import urllib.request
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -425,7 +425,12 @@ def log_dataset(target: RunHandle, dataset: Path, manifest: Mapping[str, Any]) -
     client, run_id = _client_and_run(target)
     # The entity mlflow.log_input itself logs; the client call needs no active fluent run.
     context = InputTag(key=MLFLOW_DATASET_CONTEXT, value="training")
-    with tracking_errors(client.tracking_uri):
+    database = _sqlite_path(client.tracking_uri)
+    # MLflow looks the dataset row up, then inserts it: two fits of one experiment starting
+    # together race to insert the same row (a UNIQUE constraint error), so take the store's lock.
+    with tracking_errors(client.tracking_uri), (
+        store_lock(database) if database is not None else nullcontext()
+    ):
         client.log_inputs(run_id, [DatasetInput(record._to_mlflow_entity(), tags=[context])])
 
 

@@ -14,11 +14,13 @@ import pytest
 from mlflow.exceptions import MlflowException
 from sqlalchemy.exc import OperationalError
 
+from activeview.data.storage import read_manifest
 from activeview.tracking import (
     LOCK_SUFFIX,
     TrackingConfig,
     TrackingError,
     find_runs,
+    log_dataset,
     make_logger,
     open_client,
     resolve_tracking_uri,
@@ -165,3 +167,23 @@ def test_a_broken_store_is_a_tracking_error_not_a_traceback(tmp_path: Path) -> N
     database.write_bytes(b"not a database" * 100)
     with pytest.raises(TrackingError, match="mlflow.db"):
         find_runs(f"sqlite:///{database}", "any")
+
+
+def test_recording_a_dataset_input_waits_for_the_stores_lock(tiny_dataset, tmp_path: Path) -> None:
+    # Two fits starting together used to race to insert the same dataset row (UNIQUE failed).
+    database = tmp_path / "mlflow.db"
+    client = open_client(f"sqlite:///{database}")
+    run_id = client.create_run(client.create_experiment("inputs")).info.run_id
+    manifest = read_manifest(tiny_dataset)
+    done: list[bool] = []
+    with store_lock(database):
+        thread = threading.Thread(
+            target=lambda: done.append(
+                log_dataset((client, run_id), tiny_dataset, manifest) is None
+            )
+        )
+        thread.start()
+        thread.join(0.5)
+        assert done == []  # the input is not written while another process holds the lock
+    thread.join(60)
+    assert done == [True] and len(client.get_run(run_id).inputs.dataset_inputs) == 1
