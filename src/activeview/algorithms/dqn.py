@@ -137,7 +137,7 @@ class DQNModule(MarkovModule):
         return loss
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.model.parameters(), lr=self.hparams.learning_rate)
+        return torch.optim.Adam(self.model.parameters(), lr=self.hparams.learning_rate, fused=True)
 
 
 def dqn_targets(

@@ -94,7 +94,7 @@ class ReinforceModule(MarkovModule):
         return loss
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.model.parameters(), lr=self.hparams.learning_rate)
+        return torch.optim.Adam(self.model.parameters(), lr=self.hparams.learning_rate, fused=True)
 
 
 def discounted_returns_to_go(reward: Tensor, gamma: float) -> Tensor:

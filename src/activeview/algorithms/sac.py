@@ -156,9 +156,9 @@ class SACModule(MarkovModule):
         hp = self.hparams
         critics = [*self.q1.parameters(), *self.q2.parameters()]
         return [
-            torch.optim.Adam(self.model.parameters(), lr=hp.actor_learning_rate),
-            torch.optim.Adam(critics, lr=hp.critic_learning_rate),
-            torch.optim.Adam([self.log_alpha], lr=hp.alpha_learning_rate),
+            torch.optim.Adam(self.model.parameters(), lr=hp.actor_learning_rate, fused=True),
+            torch.optim.Adam(critics, lr=hp.critic_learning_rate, fused=True),
+            torch.optim.Adam([self.log_alpha], lr=hp.alpha_learning_rate, fused=True),
         ]
 
 
