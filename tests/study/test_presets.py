@@ -51,14 +51,27 @@ def tiny(dataset: Path, **changes) -> dict:
     }
 
 
-@pytest.mark.parametrize("name", ["smoke", "paper", "tiny"])
+@pytest.mark.parametrize("name", ["smoke", "paper", "paper_cached", "tiny"])
 def test_the_shipped_presets_name_every_method_of_table_one(name, dataset):
     preset = load_preset(name, {"dataset": dataset})
     assert preset.name == name
     if name != "tiny":
         assert set(preset.methods) == set(METHOD_NAMES)
+    if name in ("smoke", "paper"):
         assert preset.ablation_method == "dt-online-expert" and len(preset.ablation) == 4
-    assert preset.seeds == ((0, 1, 2) if name == "paper" else (0,))
+    assert preset.seeds == ((0, 1, 2) if name.startswith("paper") else (0,))
+
+
+def test_the_cached_preset_plans_cached_runs_and_narrows_by_category_and_seed(dataset):
+    preset = load_preset("paper_cached", {"dataset": dataset, "categories": ["kitchen"]})
+    runs = plan_runs(preset)
+    assert {run.category for run in runs} == {"kitchen"} and len(runs) == 13 * 3
+    trained = [run for run in runs if run.config is not None]
+    assert len(trained) == 10 * 3
+    assert {run.observation for run in trained} == {
+        "cached:detector+cached:depth-grid+target+class"
+    }
+    assert load_preset("paper_cached", {"dataset": dataset, "seeds": [1]}).seeds == (1,)
 
 
 def test_the_plan_crosses_methods_categories_seeds_and_ablation_once_each(dataset, tmp_path):
@@ -190,7 +203,7 @@ def test_a_missing_dataset_names_it_and_the_build_command(tmp_path):
 
 
 def test_an_unknown_preset_names_the_shipped_ones():
-    with pytest.raises(UserError, match=r"unknown preset 'smok': use one of paper, smoke, tiny"):
+    with pytest.raises(UserError, match=r"unknown preset 'smok': use one of paper, paper_cached, smoke, tiny"):
         load_preset("smok")
     with pytest.raises(UserError, match=r"preset file nowhere/p.yaml does not exist"):
         load_preset("nowhere/p.yaml")

@@ -38,6 +38,16 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--workers", type=int, default=None, help="replaces the preset's workers")
     parser.add_argument(
+        "--categories",
+        type=name_list,
+        default=None,
+        help="replaces the preset's categories, e.g. kitchen or kitchen,bedroom (a part of a "
+        "study now, the rest later: finished runs are reused)",
+    )
+    parser.add_argument(
+        "--seeds", type=seed_list, default=None, help="replaces the preset's seeds, e.g. 0,1,2"
+    )
+    parser.add_argument(
         "--launcher",
         choices=("local", "submitit"),
         default=None,
@@ -71,6 +81,17 @@ def device_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(message) from None
 
 
+def name_list(text: str) -> list[str]:
+    return [part.strip() for part in text.split(",") if part.strip()]
+
+
+def seed_list(text: str) -> list[int]:
+    try:
+        return [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of seeds like 0,1,2") from None
+
+
 def reproduce_command(args: argparse.Namespace) -> int:
     # torch, Lightning and MLflow load only for this command: they take seconds to import.
     from activeview.study.presets import load_preset
@@ -80,6 +101,8 @@ def reproduce_command(args: argparse.Namespace) -> int:
         "dataset": args.dataset,
         "tracking_root": args.tracking_root,
         "workers": args.workers,
+        "categories": args.categories,
+        "seeds": args.seeds,
         "launcher": args.launcher,
         "gpus": args.gpus,
         "slurm": {key: getattr(args, f"slurm_{key}") for key, _, _ in SLURM_OPTIONS},

@@ -480,18 +480,33 @@ def observation_tag(config: Path, args: Sequence[str]) -> str:
     """The observation tag a fit of ``config`` with ``args`` records (e.g. "depth+target+class").
 
     Reads the config's ``model.init_args.observation`` and the ``--...observation.<part>``
-    arguments that change which parts are on.
+    arguments that change which parts are on or which backbone reads a view (``cached:...``).
     """
     model = load_yaml(config).get("model") or {}
     parts = dict((model.get("init_args") or {}).get("observation") or {})
+    backbones = {
+        name: part.get("backbone") for name, part in parts.items() if isinstance(part, dict)
+    }
     prefix = f"--{OBSERVATION_KEY}."
     for key, value in zip(args[::2], args[1::2], strict=False):
-        if key.startswith(prefix) and "." not in key[len(prefix) :]:
-            parts[key[len(prefix) :]] = None if value == "null" else value
+        if not key.startswith(prefix):
+            continue
+        part, _, field_name = key[len(prefix) :].partition(".")
+        if not field_name:
+            parts[part] = None if value == "null" else value
+        elif field_name == "backbone":
+            backbones[part] = value
     on = {name: name not in parts or parts[name] is not None for name in ("rgb", "depth", "target")}
+
+    def view(name: str) -> ImageEncoderConfig | None:
+        if not on[name]:
+            return None
+        backbone = backbones.get(name)
+        return ImageEncoderConfig(backbone=backbone) if backbone else ImageEncoderConfig()
+
     observation = ObservationConfig(
-        rgb=ImageEncoderConfig() if on["rgb"] else None,
-        depth=ImageEncoderConfig() if on["depth"] else None,
+        rgb=view("rgb"),
+        depth=view("depth"),
         target=TargetEncoderConfig() if on["target"] else None,
         target_class=str(parts.get("target_class", True)).lower() != "false",
     )

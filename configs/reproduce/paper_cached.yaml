@@ -1,0 +1,35 @@
+# The paper's Table I at the paper's budgets (N = 2000 buffer episodes, 1000 online episodes,
+# 1000 test episodes, every method's epochs and batches of configs/experiment/*.yaml) in the
+# fast path: every trained method reads the cached features of its views (RGB: the frozen
+# detector's backbone, depth: a pooled depth grid; `activeview dataset features`) instead of
+# training image encoders end to end, under bf16 autocast. Beyond the paper: its networks
+# train their encoders; here only projections of the cached features are trained.
+#
+# Sized for 2 CPU cores and the default world (build it first, 13 min; the features are
+# computed on first use, about 6 min, or ahead with `activeview dataset features`):
+#   activeview dataset build --world configs/world/default.yaml --out data/default
+#   activeview reproduce --preset paper_cached --out reports/paper_cached --categories kitchen
+#   activeview reproduce --preset paper_cached --out reports/paper_cached   # the rest, later
+# One category (12 methods x 3 seeds) is one sitting; the whole world is four, and each run
+# finished in an earlier sitting is reused (README: "Paper-scale studies on 2 CPU cores").
+# Table II's ablation is left out (48 more DT fits); the paper preset has it.
+dataset: data/default
+experiment: reproduce-paper-cached
+tracking_root: mlruns
+workers: 2
+methods: [random, expert, reinforce, dqn, sac, cql-dqn-offline, cql-sac-offline, dt-offline,
+          cql-dqn-online, cql-sac-online, dt-online-random, dt-online-expert, oracle]
+categories: [bathroom, bedroom, kitchen, living_room]
+seeds: [0, 1, 2]
+evaluation: {split: test, episodes: 1000, seed: 0}
+bootstrap: {reps: 2000, seed: 0}
+overrides:
+  all:
+    model.init_args.observation.rgb.backbone: "cached:detector"
+    model.init_args.observation.depth.backbone: "cached:depth-grid"
+    trainer.precision: bf16-mixed
+    # Validation (200 episodes of the val plans, the best checkpoint's criterion, and the
+    # diagnostics) every 5th epoch instead of every epoch: it took a third of a cached epoch.
+    trainer.check_val_every_n_epoch: 5
+    trainer.enable_progress_bar: false
+    trainer.enable_model_summary: false
