@@ -247,6 +247,26 @@ def test_evaluate_policy_on_a_checkpoint_reproduces_the_fit_report(
     assert report == json.loads(json.dumps(expected))
 
 
+def test_evaluate_target_return_conditions_a_checkpoint_and_is_refused_for_references(
+    trained, tiny_dataset, capsys, tmp_path
+):
+    best = trained.checkpoints / trained.report.checkpoint
+    rewards = []
+    for target in (0.0, 10.0):
+        out = tmp_path / f"target_{target:g}.json"
+        arguments = ("--policy", best, "--episodes", 20, "--target-return", target, "--json", out)
+        code, _, errors = run(capsys, "evaluate", "--dataset", tiny_dataset, *arguments)
+        assert code == 0, errors
+        rewards.append(json.loads(out.read_text())["overall"]["reward_mean"])
+    # T = 10 is the trained target: the fit's own report.
+    assert rewards[1] == pytest.approx(trained.report.overall.reward_mean)
+    code, _, errors = run(
+        capsys, "evaluate", "--dataset", tiny_dataset, "--policy", "expert", "--target-return", 4
+    )
+    assert code == 2 and len(errors) == 1
+    assert "--target-return conditions a trained Decision Transformer" in errors[0]
+
+
 def test_offline_ckpt_is_the_model_that_left_the_offline_stage(trained):
     offline = torch.load(
         trained.checkpoints / "offline.ckpt", map_location="cpu", weights_only=False

@@ -113,6 +113,7 @@ def test_the_rtg_summaries_tell_a_steered_policy_from_an_unsteered_one():
     assert steered.spread == 3.0
     flat = RTGCurve(targets, np.full(4, 1.7), expert_reward_mean=2.0)
     assert (flat.spearman, flat.slope, flat.spread) == (0.0, 0.0, 0.0)
+    assert steered.best_target == 8.0 and flat.best_target == 2.0  # the first of equals
     assert flat.metrics() == {
         "rtg/val_reward_2": 1.7,
         "rtg/val_reward_4": 1.7,

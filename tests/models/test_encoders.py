@@ -154,6 +154,32 @@ def test_the_stem_stride_sets_the_first_block(
     assert encoder(observations(2, hw=(16, 16))).shape == (2, EMBED)
 
 
+@pytest.mark.parametrize("fuse_rgbd", [False, True])
+def test_a_padding_free_stem_reads_raw_views_with_the_same_function_and_gradients(
+    fuse_rgbd: bool,
+) -> None:
+    torch.manual_seed(0)
+    patch = ImageEncoderConfig(channels=(8, 16), image_size=16, features=16, stem_stride=4)
+    config = ObservationConfig(rgb=patch, depth=patch, target=None, fuse_rgbd=fuse_rgbd)
+    encoder = ObservationEncoder(config, EMBED)
+    image = encoder.rgbd if fuse_rgbd else encoder.rgb
+    assert image.folds_normalisation
+    obs = observations(3, hw=(16, 16))
+    views = encoder._stack([obs["rgb"], obs["depth"]] if fuse_rgbd else [obs["rgb"]], 16)
+
+    def explicit() -> torch.Tensor:  # normalise the pixels, then the stem as a plain conv
+        return image.head(image.backbone(torch.addcmul(image.offset, views, image.gain)))
+
+    folded = image(views)
+    torch.testing.assert_close(folded, explicit(), rtol=1e-5, atol=1e-5)
+    stem = image.backbone[0].weight
+    (grad_folded,) = torch.autograd.grad(folded.sum(), stem)
+    (grad_explicit,) = torch.autograd.grad(explicit().sum(), stem)
+    torch.testing.assert_close(grad_folded, grad_explicit, rtol=1e-4, atol=1e-5)
+    padded = ObservationEncoder(tiny_observation(), EMBED).rgb  # 3x3 stride-2 stem, padding 1
+    assert not padded.folds_normalisation
+
+
 def test_fused_rgbd_is_one_encoder_that_sees_both_views() -> None:
     torch.manual_seed(0)
     fused = ObservationEncoder(replace(tiny_observation(), fuse_rgbd=True), EMBED).eval()

@@ -111,3 +111,14 @@ def test_a_tiny_fit_logs_every_diagnostic_and_the_rtg_curve_with_its_figure(
     gap = run.metrics["train_plans/x_expert"] - run.metrics["val/x_expert"]
     assert run.metrics["generalisation_gap"] == pytest.approx(gap, rel=1e-5)
     assert "figures/val_rtg_curve.png" in run.artifacts
+
+
+def test_select_target_return_evaluates_each_checkpoint_at_its_best_validation_target(
+    tiny_dataset, mlflow_root, tiny_args, target_only
+):
+    grid = ["--diagnostics.rtg_targets", "[1, 3]", "--evaluation.select_target_return", "true"]
+    assert main(["fit", *tiny_args(tiny_dataset, mlflow_root), *target_only, *grid]) == 0
+    keys = ["selected_target_return", "selected_target_return_offline"]
+    (run,) = find_runs(f"sqlite:///{mlflow_root / 'mlflow.db'}", "tiny", metric_keys=keys)
+    # Among the grid and the trained target, T = 10 (tiny.yaml sets no model.target_return).
+    assert {run.metrics[key] for key in keys} <= {1.0, 3.0, 10.0}

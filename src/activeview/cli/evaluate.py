@@ -65,6 +65,13 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--episodes", type=int, default=1000)
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--horizon", type=int, default=DEFAULT_HORIZON)
+    ev.add_argument(
+        "--target-return",
+        type=float,
+        default=None,
+        help="first return-to-go of a return-conditioned checkpoint (the Decision "
+        "Transformer); default: the one it was trained with (model.target_return, else T)",
+    )
     ev.add_argument("--json", type=Path, default=None, help="write the report here")
     ev.set_defaults(func=evaluate_command)
 
@@ -98,6 +105,11 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if is_checkpoint(args.policy):
         report = checkpoint_report(args)
     else:
+        if args.target_return is not None:
+            raise ConfigError(
+                f"--target-return conditions a trained Decision Transformer, not the "
+                f"{args.policy} policy: give a checkpoint or drop it"
+            )
         make_policy(args.policy)  # an unknown name fails before the dataset is read
         split = stored_split(args.split)
         bank = load_bank(args.dataset, args.category, splits=[split], images=False)
@@ -138,6 +150,13 @@ def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
     world = World.of(args.dataset)
     meta = checkpoint_meta(args.policy)
     module = load_module(args.policy, world)
+    if args.target_return is not None:
+        if not module.conditions_on_return:
+            raise ConfigError(
+                f"--target-return conditions a Decision Transformer; {args.policy} holds "
+                f"{module.hparams.method}, which reads no return-to-go: drop --target-return"
+            )
+        module.hparams.target_return = args.target_return
     fraction = args.heldout_fraction
     if fraction is None:
         fraction = meta.get("heldout_fraction", DEFAULT_HELDOUT_FRACTION)

@@ -159,6 +159,11 @@ class RTGCurve:
         """Largest minus smallest mean return over the targets."""
         return float(np.ptp(self.reward_mean))
 
+    @property
+    def best_target(self) -> float:
+        """The target with the highest mean return (the first of equals)."""
+        return float(self.targets[int(np.argmax(self.reward_mean))])
+
     def metrics(self, prefix: str = "rtg") -> dict[str, float]:
         """``<prefix>/val_reward_<target>`` per target and the summaries."""
         curve = {

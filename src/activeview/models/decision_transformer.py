@@ -196,7 +196,8 @@ class DecisionTransformer(nn.Module):
         """(B, K, n_embd) observation tokens; zeros at padded steps, which are never encoded."""
         n_batch, steps = batch["rtg"].shape
         flat = {key: batch[key].flatten(0, 1) for key in self.observation.config.keys}
-        if mask is None:
+        # Training windows are nearly always full (K = T): then no gathering copy of the views.
+        if mask is None or bool(mask.all()):
             return self.observation(flat).view(n_batch, steps, -1)
         keep = mask.flatten()
         encoded = self.observation({key: value[keep] for key, value in flat.items()})

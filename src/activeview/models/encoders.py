@@ -306,7 +306,9 @@ class ImageEncoder(nn.Module):
     Views are resized to ``image_size``, mapped to [0, 1] and normalised with the backbone's
     mean/std (ImageNet for the CNN) in one multiply-add; 1-channel input gets the channel
     averages as timm does, a 4th (depth) channel too. ``scale`` (default 1 per channel) lets
-    raw views in, e.g. 255 for uint8 RGB, so no pass over the pixels is spent on it.
+    raw views in, e.g. 255 for uint8 RGB, so no pass over the pixels is spent on it. A CNN
+    whose stem has no padding (``stem_stride`` >= 3) folds that multiply-add into the stem's
+    weights instead: the same function and gradients, and no pass over the pixels at all.
     """
 
     def __init__(
@@ -350,8 +352,24 @@ class ImageEncoder(nn.Module):
                 antialias=True,
             )
         images = images.to(dtype)
+        if self.folds_normalisation:
+            return self.head(self.backbone[1:](self._normalised_stem(images)))
         normalised = torch.addcmul(self.offset.to(dtype), images, self.gain.to(dtype))
         return self.head(self.backbone(normalised))
+
+    @property
+    def folds_normalisation(self) -> bool:
+        """Whether the stem conv reads raw views (a CNN stem without padding)."""
+        stem = self.backbone[0] if isinstance(self.backbone, nn.Sequential) else None
+        return isinstance(stem, nn.Conv2d) and stem.padding == (0, 0)
+
+    def _normalised_stem(self, images: Tensor) -> Tensor:
+        """stem(x * gain + offset) as one conv of the raw ``x``: the weights scaled by ``gain``,
+        the bias shifted by the weights' response to ``offset`` (exact without padding)."""
+        stem = self.backbone[0]
+        weight = stem.weight * self.gain.view(1, -1, 1, 1)
+        bias = stem.bias + (stem.weight * self.offset.view(1, -1, 1, 1)).sum(dim=(1, 2, 3))
+        return F.conv2d(images, weight, bias, stride=stem.stride)
 
 
 class CachedFeatureEncoder(nn.Module):

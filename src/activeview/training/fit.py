@@ -56,6 +56,11 @@ class EvaluationConfig:
         seed: seeds the episode choice.
         offline_stage: also evaluate the model that left the offline stage (``offline.ckpt``
             of an online run, e.g. DT-Offline for DT-Online-Expert), logged as ``<split>_offline``.
+        select_target_return: beyond the paper, for return-conditioned policies (the DT):
+            evaluate each checkpoint at the first return-to-go that earns it the most on the
+            validation plans, among ``diagnostics.rtg_targets`` and its own (T unless
+            ``model.target_return``), logged as ``selected_target_return[_offline]``. Off
+            (default): the trained target, as the paper.
     """
 
     split: str = "test"
@@ -63,6 +68,7 @@ class EvaluationConfig:
     episodes: int = 1000
     seed: int = 0
     offline_stage: bool = True
+    select_target_return: bool = False
 
     def __post_init__(self) -> None:
         if self.split not in EVALUATION_SPLITS:
@@ -147,10 +153,18 @@ def run_fit(
         stages = [(best, "")]
         if offline is not None and evaluation.offline_stage:
             stages.append((offline, "offline"))
+        targets = {stage: None for _, stage in stages}
+        if evaluation.select_target_return and module.conditions_on_return:
+            for path, stage in stages:
+                targets[stage] = select_target_return(path, datamodule, diagnostics.rtg_targets)
+                key = f"selected_target_return_{stage}" if stage else "selected_target_return"
+                logger.log_metrics({key: targets[stage]})
         for split in evaluation.splits:
             bank = evaluation_bank(datamodule, split)
             for path, stage in stages:
-                report = evaluate_and_log(path, bank, datamodule, split, evaluation, logger, stage)
+                report = evaluate_and_log(
+                    path, bank, datamodule, split, evaluation, logger, stage, targets[stage]
+                )
                 reports[metric_key(split, stage)] = report
                 print(format_table(report))
     headline = metric_key(evaluation.split) if evaluation is not None else ""
@@ -208,6 +222,17 @@ def log_network(
     log_pytorch_model(logger, network, inputs, output.numpy())
 
 
+def select_target_return(
+    path: Path, datamodule: TrajectoryDataModule, targets: tuple[float, ...]
+) -> float:
+    """The first return-to-go, among ``targets`` and the checkpoint's own, at which the
+    checkpoint at ``path`` earns the most on the validation episodes."""
+    module = load_module(path, datamodule.world_hash)
+    own = module.hparams.target_return
+    candidates = {*targets, float(module.horizon if own is None else own)}
+    return module_rtg_curve(module, datamodule, tuple(sorted(candidates))).best_target
+
+
 def log_rtg_curve(
     logger: MLFlowLogger,
     module: PolicyModule,
@@ -230,14 +255,18 @@ def evaluate_and_log(
     config: EvaluationConfig,
     logger: MLFlowLogger,
     stage: str = "",
+    target_return: float | None = None,
 ) -> EvaluationReport:
     """Evaluate the checkpoint at ``path`` on ``split`` of ``bank``; log report, figures (the
     trajectory strip where ``bank`` has views).
 
     A ``stage`` (e.g. "offline") names a checkpoint other than the run's best one: its policy
     name, artifacts and metrics carry it as a suffix (``test_offline/reward_mean``).
+    ``target_return`` replaces a return-conditioned module's first return-to-go.
     """
     module = load_module(path, datamodule.world_hash)
+    if target_return is not None:
+        module.hparams.target_return = target_return
     fraction = datamodule.heldout_fraction
     name = f"{module.hparams.method}@{stage}" if stage else module.hparams.method
     report = evaluate_module(
