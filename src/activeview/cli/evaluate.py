@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from activeview.data import load_bank
+from activeview.data.features import cached_name
 from activeview.envs import DEFAULT_HORIZON, BatchedEnv, select_episodes
 from activeview.envs.episodes import (
     DEFAULT_HELDOUT_FRACTION,
@@ -167,8 +168,13 @@ def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
                 HELDOUT_SPLIT,
             )
     categories = args.category or meta.get("categories")
+    features = [name for key in module.observation_keys if (name := cached_name(key))]
     bank = load_bank(
-        args.dataset, categories, splits=[stored_split(args.split)], images=module.images
+        args.dataset,
+        categories,
+        splits=[stored_split(args.split)],
+        images=module.images,
+        features=features,
     )
     report = evaluate_module(
         module,

@@ -197,11 +197,13 @@ def evaluation_bank(datamodule: TrajectoryDataModule, split: str) -> SceneBank:
     """The bank to evaluate ``split`` on, of the trained categories.
 
     The training plans are the data module's bank already (with what the policy reads); other
-    splits are loaded with views always, for the trajectory strip, whatever the policy reads.
+    splits are loaded with views always, for the trajectory strip, whatever the policy reads,
+    and with the data module's cached features attached (else every policy would load them).
     """
     if stored_split(split) == "train":
         return datamodule.bank
-    return load_bank(datamodule.dataset, datamodule.categories, [split])
+    features = list(datamodule.bank.features)
+    return load_bank(datamodule.dataset, datamodule.categories, [split], features=features)
 
 
 def log_network(
