@@ -192,6 +192,28 @@ def test_a_fast_dev_run_trains_on_cached_features(dataset, tmp_path, tiny_args, 
     assert fit(args) is None
 
 
+def test_a_fit_loads_each_cached_encoder_once_per_bank(dataset, tmp_path, tiny_args, monkeypatch):
+    loads = []
+    original = features_module.load_features
+
+    def counted(root, name, build=True):
+        loads.append(name)
+        return original(root, name, build)
+
+    monkeypatch.setattr(features_module, "load_features", counted)
+    args = [
+        *tiny_args(dataset, tmp_path / "mlruns"),
+        "--model.init_args.observation.rgb.backbone",
+        "cached:detector",
+        "--model.init_args.observation.depth.backbone",
+        "cached:depth-grid",
+    ]
+    assert fit(args).report is not None
+    # The train+val bank, then the test bank; train-heldout evaluates on the first. Every
+    # policy and evaluation reads the features attached to its bank, never the file again.
+    assert sorted(loads) == ["depth-grid", "depth-grid", "detector", "detector"]
+
+
 def _no_pixels(observe):
     def wrapped(self):
         assert not self.images, "a cached-feature policy must not gather views"
