@@ -21,7 +21,7 @@ import pytest
 import torch
 import yaml
 
-from activeview.cli.fit import fit
+from activeview.cli.fit import build_cli, fit
 from activeview.cli.main import main
 from activeview.data import load_bank
 from activeview.envs.episodes import select_episodes
@@ -265,6 +265,23 @@ def test_evaluate_target_return_conditions_a_checkpoint_and_is_refused_for_refer
     )
     assert code == 2 and len(errors) == 1
     assert "--target-return conditions a trained Decision Transformer" in errors[0]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "sizes"),
+    [
+        ((), {"rgb": 16, "depth": 16}),
+        (("--model.init_args.observation.depth.image_size", "24"), {"rgb": 16, "depth": 24}),
+        (("--model.init_args.observation.fuse_rgbd", "true"), {"rgb": 16, "depth": 16}),
+        (("--model.init_args.observation.rgb", "null"), {"depth": 16}),
+        (("--model.init_args.observation.rgb.backbone", "cached:detector"), {"depth": 16}),
+    ],
+    ids=["both", "own-sizes", "fused", "no-rgb", "cached-rgb"],
+)
+def test_the_data_module_stores_views_at_the_models_input_sizes(overrides, sizes, tiny_dataset):
+    base = ["--config", "configs/experiment/tiny.yaml", "--data.dataset", str(tiny_dataset)]
+    cli = build_cli([*base, "--trainer.fast_dev_run", "true", *overrides])  # no MLflow run
+    assert cli.model.view_sizes == sizes and cli.datamodule.view_sizes == sizes
 
 
 def test_offline_ckpt_is_the_model_that_left_the_offline_stage(trained):

@@ -222,11 +222,14 @@ def _no_pixels(observe):
     return wrapped
 
 
-def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(dataset, tmp_path):
-    """quickstart_teacher.yaml as shipped: cached features, the Oracle's labels, DAgger online."""
+@pytest.mark.parametrize("recipe", ["quickstart_teacher", "default_teacher"])
+def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(
+    recipe, dataset, tmp_path
+):
+    """The teacher recipes as shipped: cached features, the Oracle's labels, DAgger online."""
     args = [
         "--config",
-        "configs/experiment/quickstart_teacher.yaml",
+        f"configs/experiment/{recipe}.yaml",
         "--data.dataset",
         str(dataset),
     ]

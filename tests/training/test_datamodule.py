@@ -125,6 +125,18 @@ def test_setup_exposes_the_bank_episodes_and_offline_buffer(datamodule, tiny_dat
     assert dm.keys == ("rgb", "depth", "target", "target_class")
 
 
+def test_views_are_stored_at_the_linked_view_sizes_and_batched_at_them(tiny_dataset, cache_dir):
+    dm = TrajectoryDataModule(
+        dataset=str(tiny_dataset), cache_dir=cache_dir, view_sizes={"rgb": 16}, **SMALL
+    )
+    dm.setup("fit")
+    rendered = dm.bank.depth.shape[1]
+    assert dm.bank.rgb.shape[1:] == (16, 16, 3) and rendered > 16
+    batch = next(iter(batches(dm)))
+    assert batch["rgb"].shape[-3:] == (3, 16, 16)
+    assert batch["depth"].shape[-2:] == (rendered, rendered)
+
+
 def test_a_behaviour_mixture_fills_each_policys_share_of_the_buffer(fresh, datamodule):
     dm = fresh(behaviour={"oracle": 0.25, "expert": 0.75}, behaviour_noise=0.5)
     dm.setup("fit")

@@ -175,6 +175,7 @@ def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
         splits=[stored_split(args.split)],
         images=module.images,
         features=features,
+        view_sizes=module.view_sizes,
     )
     report = evaluate_module(
         module,

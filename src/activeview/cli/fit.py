@@ -69,6 +69,7 @@ class ActiveViewCLI(LightningCLI):
             ("horizon", "horizon"),
             ("keys", "observation_keys"),
             ("max_depth", "max_depth"),
+            ("view_sizes", "view_sizes"),
             ("batch_kind", "batch_kind"),
         ):
             parser.link_arguments(

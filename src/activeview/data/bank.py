@@ -79,10 +79,17 @@ class SceneBank:
 
     @property
     def image_size(self) -> tuple[int, int]:
-        """(height, width) of the stored views."""
+        """(height, width) of the stored RGB views."""
         if self.rgb is None:
             raise ValueError("this scene bank was loaded without images (load with images=True)")
         return int(self.rgb.shape[1]), int(self.rgb.shape[2])
+
+    @property
+    def depth_size(self) -> tuple[int, int]:
+        """(height, width) of the stored depth views (loaded at their own size, or RGB's)."""
+        if self.depth is None:
+            raise ValueError("this scene bank was loaded without images (load with images=True)")
+        return int(self.depth.shape[1]), int(self.depth.shape[2])
 
     def plan_poses(self, plan: int) -> slice:
         return slice(int(self.pose_offset[plan]), int(self.pose_offset[plan + 1]))

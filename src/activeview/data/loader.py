@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 
 import h5py
 import numpy as np
+import torch
+import torch.nn.functional as F
 
 from activeview.data.bank import Episodes, SceneBank
 from activeview.data.features import attach_features
@@ -68,11 +70,14 @@ def load_bank(
     splits: Sequence[str] | None = None,
     images: bool = True,
     features: Sequence[str] = (),
+    view_sizes: Mapping[str, int] | None = None,
 ) -> SceneBank:
     """All poses of the chosen plans in RAM; ``images=False`` skips RGB and depth (fast, small).
 
     ``features`` names frozen encoders whose cached features are attached (computed first when
-    missing or stale, see :mod:`activeview.data.features`).
+    missing or stale, see :mod:`activeview.data.features`). ``view_sizes`` (``{"rgb": 32,
+    "depth": 32}``) stores those views resized once, plan by plan, as the image encoders would
+    resize them every step (:func:`resize_views`); absent keys keep the rendered size.
     """
     root = Path(root)
     manifest = read_manifest(root)
@@ -80,7 +85,8 @@ def load_bank(
     records = [_read_checked(root, name, manifest["world"]) for name in names]
     bank = replace(_concatenate(names, records, manifest), root=str(root))
     if images:
-        rgb, depth = _read_images(root, names, bank.pose_offset, manifest["world"]["camera"])
+        camera = manifest["world"]["camera"]
+        rgb, depth = _read_images(root, names, bank.pose_offset, camera, view_sizes or {})
         bank = replace(bank, rgb=rgb, depth=depth)
     return attach_features(bank, root, features) if features else bank
 
@@ -157,23 +163,46 @@ def _concatenate(names: list[str], records: list[PlanRecord], manifest: dict) ->
     )
 
 
-def _read_images(root: Path, names: list[str], offset: np.ndarray, camera: dict):
-    """Read every plan's views straight into one preallocated array (no second copy)."""
+def _read_images(
+    root: Path, names: list[str], offset: np.ndarray, camera: dict, sizes: Mapping[str, int]
+):
+    """Read every plan's views into one preallocated array per modality (no second copy of
+    the whole bank), resized plan by plan to ``sizes``."""
     res = int(camera["resolution"])
     total = int(offset[-1])
+    size = {field: int(sizes.get(field, res)) for field in IMAGE_FIELDS}
     arrays = {
-        "rgb": np.empty((total, res, res, 3), np.uint8),
-        "depth": np.empty((total, res, res), np.float16),
+        "rgb": np.empty((total, size["rgb"], size["rgb"], 3), np.uint8),
+        "depth": np.empty((total, size["depth"], size["depth"]), np.float16),
     }
     for p, name in enumerate(names):
         path = plan_path(root, name)
+        rows = np.s_[offset[p] : offset[p + 1]]
         try:
             with h5py.File(path, "r") as f:
                 for field in IMAGE_FIELDS:
-                    f[field].read_direct(arrays[field], dest_sel=np.s_[offset[p] : offset[p + 1]])
+                    if size[field] == res:
+                        f[field].read_direct(arrays[field], dest_sel=rows)
+                    else:
+                        arrays[field][rows] = resize_views(f[field][()], size[field])
         except (OSError, KeyError, TypeError) as error:
             raise DatasetError(
                 f"{path} is corrupt or truncated ({first_line(error)}): run `activeview dataset "
                 "verify`, delete it and rerun `activeview dataset build`"
             ) from None
     return arrays["rgb"], arrays["depth"]
+
+
+def resize_views(views: np.ndarray, size: int) -> np.ndarray:
+    """Stored views resized to ``size`` x ``size``: RGB (N,H,W,3) uint8 or depth (N,H,W)
+    float16, by the image encoders' antialiased bilinear resize in float32, RGB rounded back to
+    uint8."""
+    channels_last = views.ndim == 4
+    pixels = torch.from_numpy(views).float()
+    pixels = pixels.permute(0, 3, 1, 2) if channels_last else pixels[:, None]
+    resized = F.interpolate(
+        pixels, size=(size, size), mode="bilinear", align_corners=False, antialias=True
+    )
+    if channels_last:
+        return resized.permute(0, 2, 3, 1).round_().clamp_(0, 255).to(torch.uint8).numpy()
+    return resized[:, 0].to(torch.float16).numpy()

@@ -43,10 +43,13 @@ def observation_space(bank: SceneBank, max_depth: float, images: bool) -> spaces
     if not images:
         return spaces.Dict({"target": target})
     height, width = bank.image_size
+    depth_height, depth_width = bank.depth_size
     return spaces.Dict(
         {
             "rgb": spaces.Box(0, 255, shape=(height, width, 3), dtype=np.uint8),
-            "depth": spaces.Box(0.0, max_depth, shape=(height, width, 1), dtype=np.float32),
+            "depth": spaces.Box(
+                0.0, max_depth, shape=(depth_height, depth_width, 1), dtype=np.float32
+            ),
             "target": target,
         }
     )

@@ -223,6 +223,10 @@ class TrajectoryDataModule(L.LightningDataModule):
             view, computed into ``<dataset>/features/`` when missing or stale) (default the
             first four; link it to the model's observation keys).
         max_depth: depth clipping in metres (default 10.0).
+        view_sizes: ``{"rgb": size, "depth": size}``: views are stored resized to the image
+            encoders' input size once at load, not resized every step (RGB rounded to uint8);
+            absent keys keep the rendered size (default none; link it to the model's
+            ``view_sizes``).
         batch_kind: ``windows`` (default: K-step context windows, the DT), ``transitions``
             (``batch_size`` single steps with their next observation, Q-learning and SAC) or
             ``episodes`` (``batch_size`` whole trajectories with rewards, REINFORCE); link it
@@ -260,6 +264,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         horizon: int = 10,
         keys: Sequence[str] = OBSERVATION_KEYS,
         max_depth: float = 10.0,
+        view_sizes: dict[str, int] | None = None,
         batch_kind: str = "windows",
         heldout_fraction: float = DEFAULT_HELDOUT_FRACTION,
         val_episodes: int = 200,
@@ -283,6 +288,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.horizon = horizon
         self.keys = tuple(keys)
         self.max_depth = max_depth
+        self.view_sizes = dict(view_sizes or {})
         self.batch_kind = batch_kind
         self.heldout_fraction = heldout_fraction
         self.val_episodes = val_episodes
@@ -315,6 +321,7 @@ class TrajectoryDataModule(L.LightningDataModule):
             splits=["train", "val"],
             images=bool(set(IMAGE_KEYS) & set(self.keys)),
             features=[name for key in self.keys if (name := cached_name(key)) is not None],
+            view_sizes=self.view_sizes,
         )
         manifest = read_manifest(Path(self.dataset))
         self.world_hash = manifest["world_hash"]

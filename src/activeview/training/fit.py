@@ -198,12 +198,18 @@ def evaluation_bank(datamodule: TrajectoryDataModule, split: str) -> SceneBank:
 
     The training plans are the data module's bank already (with what the policy reads); other
     splits are loaded with views always, for the trajectory strip, whatever the policy reads,
-    and with the data module's cached features attached (else every policy would load them).
+    at the data module's view sizes and with its cached features attached (else every policy
+    would load them).
     """
     if stored_split(split) == "train":
         return datamodule.bank
-    features = list(datamodule.bank.features)
-    return load_bank(datamodule.dataset, datamodule.categories, [split], features=features)
+    return load_bank(
+        datamodule.dataset,
+        datamodule.categories,
+        [split],
+        features=list(datamodule.bank.features),
+        view_sizes=datamodule.view_sizes,
+    )
 
 
 def log_network(

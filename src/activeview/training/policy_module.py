@@ -75,6 +75,17 @@ class PolicyModule(L.LightningModule):
         """Whether the policy reads views (else the env can skip gathering them)."""
         return bool({"rgb", "depth"} & set(self.observation_keys))
 
+    @property
+    def view_sizes(self) -> dict[str, int]:
+        """The size each view read as pixels is resized to (a fused RGB-D encoder's for both)."""
+        config = self.observation_config
+        sizes = {}
+        for modality in ("rgb", "depth"):
+            part = config.rgb if config.fused else getattr(config, modality)
+            if part is not None and part.cached is None and modality in self.observation_keys:
+                sizes[modality] = part.image_size
+        return sizes
+
     def policy(self, temperature: float = 0.0) -> Policy:
         """The batched policy: greedy at ``temperature`` 0, exploring above."""
         raise NotImplementedError

@@ -130,7 +130,7 @@ def gather_batch(
         rgb[mask] = bank.rgb[pose].transpose(0, 3, 1, 2)
         out["rgb"] = rgb
     if "depth" in keys:
-        height, width = bank.image_size
+        height, width = bank.depth_size
         depth = np.zeros((batch, context, 1, height, width), dtype=bank.depth.dtype)
         depth[mask, 0] = bank.depth[pose]
         out["depth"] = depth
