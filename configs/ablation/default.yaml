@@ -10,3 +10,10 @@ levers:
   oracle-teacher:
     config: configs/experiment/quickstart_teacher.yaml
     note: quickstart_teacher.yaml as it is (its budget, all four categories in one model)
+  oracle-teacher-val-target:
+    config: configs/experiment/quickstart_teacher.yaml
+    overrides: {evaluation.select_target_return: true}
+    note: the same, evaluated at the first return-to-go that earns most on the val plans
+  oracle-teacher-paper-budget:
+    config: configs/experiment/default_teacher.yaml
+    note: N = 2000 Expert trajectories, 4000 online episodes (the paper's 1000 per category)
