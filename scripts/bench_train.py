@@ -10,6 +10,10 @@ windows and gathering their views) and forward/backward/optimiser under the conf
 samples (windows and supervised actions) per second and the shares: data loading of a step,
 rollouts of the online stage (one rollout per ``steps_per_epoch`` steps).
 
+``--device cuda`` runs either on the GPU (default ``cpu``): the device is named, batches are
+copied to it inside the data-loading time, and every timed step ends with a synchronisation,
+so the data-loading share says how long the GPU waits for data.
+
 ``--anchor d3rlpy`` times one update of d3rlpy 2.8.1's DiscreteDecisionTransformer and one
 training step of activeview's DecisionTransformer (its defaults) at the same shape: batch 64,
 context 10, embedding 128, 3 layers, 4 heads; d3rlpy reads a 4x64x64 uint8 view through its
@@ -71,7 +75,9 @@ def main() -> int:
     parser.add_argument("--variant", action="append", default=[], metavar="LABEL=JSON")
     parser.add_argument("--d3rlpy-path", default="build/d3rlpy")
     parser.add_argument("--threads", type=int, help="anchor: intra-op threads of all contestants")
+    parser.add_argument("--device", default="cpu", help="cpu (default) or cuda[:index]")
     args, overrides = parser.parse_known_args()
+    args.device = bench_device(args.device)
     if (args.config is None) == (args.anchor is None):
         parser.error("give one of --config or --anchor")
     if args.anchor:
@@ -81,11 +87,38 @@ def main() -> int:
     return bench_config(args, overrides)
 
 
-def precision_context(precision: str) -> AbstractContextManager:
-    """The autocast context Lightning's trainer wraps a training step in (CPU)."""
+def precision_context(precision: str, device: torch.device) -> AbstractContextManager:
+    """The autocast context Lightning's trainer wraps a training step in."""
     if precision in ("bf16-mixed", "16-mixed"):
-        return MixedPrecision(precision, device="cpu").forward_context()
+        return MixedPrecision(precision, device=device.type).forward_context()
     return Precision().forward_context()
+
+
+def bench_device(name: str) -> torch.device:
+    """The device to time on, refused in one line when this machine has no such device."""
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise SystemExit(f"--device {name}: no CUDA device is visible here; use --device cpu")
+    return device
+
+
+def describe(device: torch.device) -> str:
+    if device.type == "cuda":
+        return f"{device} ({torch.cuda.get_device_name(device)})"
+    return f"cpu ({torch.get_num_threads()} threads)"
+
+
+def synchronize(device: torch.device) -> None:
+    """Wait for the device's queued work, so a step's time is its compute, not its launch."""
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def to_device(batch: dict, device: torch.device) -> dict:
+    return {
+        key: value.to(device, non_blocking=True) if isinstance(value, torch.Tensor) else value
+        for key, value in batch.items()
+    }
 
 
 def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
@@ -97,24 +130,27 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
         args=["--config", args.config, *overrides],
         save_config_callback=None,
     )
-    model, data = cli.model, cli.datamodule
+    model, data, device = cli.model, cli.datamodule, args.device
     precision = str(cli.config_init.trainer.precision or "32-true")
     started = time.perf_counter()
     data.setup("fit")
     print(f"setup (bank + offline buffer): {time.perf_counter() - started:.1f} s")
+    model.to(device)
     optimizer = model.configure_optimizers()["optimizer"]
     model.train()
     batches = endless(data.train_dataloader())
     load, compute = [], []
     for step in range(args.warmup + args.steps):
         t0 = time.perf_counter()
-        batch = next(batches)
+        batch = to_device(next(batches), device)
+        synchronize(device)
         t1 = time.perf_counter()
-        with precision_context(precision):
+        with precision_context(precision, device):
             loss = model.training_step(batch, step)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
+        synchronize(device)
         t2 = time.perf_counter()
         if step >= args.warmup:
             load.append(t1 - t0)
@@ -123,7 +159,7 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
     windows = data.batch_size / step_time
     actions = int(batch["mask"].sum()) / step_time
     print(
-        f"threads: {torch.get_num_threads()}, batch {data.batch_size} windows x K={data.context}, "
+        f"device: {describe(device)}, batch {data.batch_size} windows x K={data.context}, "
         f"precision {precision}"
     )
     print(
@@ -211,7 +247,7 @@ class Contestant:
     threads: int | None = None
 
 
-def d3rlpy_contestant(path: str, rng: np.random.Generator) -> Contestant:
+def d3rlpy_contestant(path: str, rng: np.random.Generator, device: torch.device) -> Contestant:
     """d3rlpy's DiscreteDecisionTransformer at the anchor shape, one ``update`` per step."""
     if not Path(path, "d3rlpy").is_dir():
         raise SystemExit(f"d3rlpy is not installed under {path}: run `make bench` once")
@@ -228,7 +264,7 @@ def d3rlpy_contestant(path: str, rng: np.random.Generator) -> Contestant:
         encoder_factory=d3rlpy.models.PixelEncoderFactory(feature_size=128),
         observation_scaler=d3rlpy.preprocessing.PixelObservationScaler(),
     )
-    algo = config.create(device="cpu:0")
+    algo = config.create(device=f"{device.type}:{device.index or 0}")
     algo.create_impl((4, ANCHOR_SIZE, ANCHOR_SIZE), N_ACTIONS)
     shape = (ANCHOR_BATCH, ANCHOR_CONTEXT)
     views = rng.integers(0, 256, (*shape, 4, ANCHOR_SIZE, ANCHOR_SIZE), dtype=np.uint8)
@@ -264,14 +300,17 @@ def anchor_batch(rng: np.random.Generator) -> dict[str, torch.Tensor]:
     return {key: torch.from_numpy(value) for key, value in arrays.items()}
 
 
-def activeview_contestant(label: str, variant: Variant, seed: int) -> Contestant:
+def activeview_contestant(
+    label: str, variant: Variant, seed: int, device: torch.device
+) -> Contestant:
     """activeview's DT at the anchor shape: a training step as the trainer runs it."""
     torch.manual_seed(seed)
     dt = DTConfig(context=ANCHOR_CONTEXT, horizon=ANCHOR_CONTEXT, n_layer=3, n_head=4, n_embd=128)
     module = DecisionTransformerModule(dt=dt, observation=variant.observation)
     module.log_dict = lambda *args, **kwargs: None  # no trainer to log to
     parameters = sum(p.numel() for p in module.parameters())
-    batch = anchor_batch(np.random.default_rng(seed))
+    module.to(device)
+    batch = to_device(anchor_batch(np.random.default_rng(seed)), device)
     if variant.channels_last:
         module = module.to(memory_format=torch.channels_last)
         for key in ("rgb", "depth"):  # (B, K, C, H, W): channels last per view
@@ -284,7 +323,7 @@ def activeview_contestant(label: str, variant: Variant, seed: int) -> Contestant
     module.train()
 
     def step() -> None:
-        with precision_context(variant.precision):
+        with precision_context(variant.precision, device):
             loss = module.training_step(batch, 0)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -311,8 +350,9 @@ def rates(seconds: list[float]) -> str:
 def bench_anchor(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(0)
     variants = [("defaults", Variant())] + [parse_variant(text) for text in args.variant]
-    contestants = [d3rlpy_contestant(args.d3rlpy_path, rng)]
-    contestants += [activeview_contestant(label, v, seed=0) for label, v in variants]
+    device = args.device
+    contestants = [d3rlpy_contestant(args.d3rlpy_path, rng, device)]
+    contestants += [activeview_contestant(label, v, 0, device) for label, v in variants]
     default_threads = args.threads or torch.get_num_threads()
     times: list[list[float]] = [[] for _ in contestants]
     warmup = [0.0 for _ in contestants]  # compile time shows here
@@ -323,6 +363,7 @@ def bench_anchor(args: argparse.Namespace) -> int:
             torch.set_num_threads(contestant.threads or default_threads)
             started = time.perf_counter()
             contestant.step()
+            synchronize(device)
             if round_index >= args.warmup:
                 times[index].append(time.perf_counter() - started)
             else:
@@ -330,7 +371,8 @@ def bench_anchor(args: argparse.Namespace) -> int:
     torch.set_num_threads(default_threads)
     print(
         f"anchor: batch {ANCHOR_BATCH} x context {ANCHOR_CONTEXT}, {ANCHOR_SIZE} px, "
-        f"{args.repeats} interleaved repeats, {default_threads} threads"
+        f"{args.repeats} interleaved repeats, {default_threads} threads, device "
+        f"{describe(device)}"
     )
     for contestant, seconds, warm in zip(contestants, times, warmup, strict=True):
         print(

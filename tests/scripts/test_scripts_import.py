@@ -9,10 +9,26 @@ import pytest
 SCRIPTS = sorted((Path(__file__).parents[2] / "scripts").glob("*.py"))
 
 
-@pytest.mark.parametrize("script", SCRIPTS, ids=lambda path: path.name)
-def test_the_script_imports(script: Path, monkeypatch) -> None:
+def load(script: Path, monkeypatch):
     spec = importlib.util.spec_from_file_location(f"script_{script.stem}", script)
     module = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, spec.name, module)  # dataclasses look their module up
     spec.loader.exec_module(module)  # top level only: each script runs under __main__
-    assert callable(module.main)
+    return module
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda path: path.name)
+def test_the_script_imports(script: Path, monkeypatch) -> None:
+    assert callable(load(script, monkeypatch).main)
+
+
+
+
+def test_the_training_benchmark_names_its_device_and_refuses_an_absent_gpu(monkeypatch) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
+    bench = load(script, monkeypatch)
+    cpu = bench.bench_device("cpu")
+    assert bench.describe(cpu).startswith("cpu (") and bench.to_device({"n": 1}, cpu) == {"n": 1}
+    monkeypatch.setattr(bench.torch.cuda, "is_available", lambda: False)
+    with pytest.raises(SystemExit, match="--device cuda: no CUDA device is visible here"):
+        bench.bench_device("cuda")
