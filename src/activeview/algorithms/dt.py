@@ -221,10 +221,9 @@ class DecisionTransformerModule(PolicyModule):
                 }
             )
             schedules.append(constant_fraction)
-        # fused: one kernel over all parameters, on CPU too (a third of foreach's time here).
-        optimizer = torch.optim.AdamW(
-            groups, lr=self.hparams.learning_rate, betas=(0.9, 0.95), fused=True
-        )
+        # Not fused: Lightning refuses gradient clipping (the DT recipe) with a fused optimizer
+        # under bf16-mixed, whose step would unscale gradients itself.
+        optimizer = torch.optim.AdamW(groups, lr=self.hparams.learning_rate, betas=(0.9, 0.95))
         schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, schedules)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
