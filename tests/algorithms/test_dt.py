@@ -158,3 +158,11 @@ def test_every_dt_experiment_config_passes_a_fast_dev_run(name, tiny_dataset, tm
     assert cli.trainer.gradient_clip_val == 1.0
     if name != "dt_offline":  # the online stage ran its rollout after the one epoch
         assert cli.model.online and cli.datamodule.buffer.added > 64
+
+
+def test_a_clipped_dt_fit_trains_under_bf16_autocast(tiny_dataset, tmp_path, tiny_args):
+    # Lightning refuses gradient clipping (tiny.yaml's 1.0) with an optimizer that unscales
+    # gradients itself, as fused ones do.
+    args = tiny_args(tiny_dataset, tmp_path / "mlruns")
+    args += ["--trainer.precision", "bf16-mixed", "--trainer.fast_dev_run", "true"]
+    assert fit(args) is None
