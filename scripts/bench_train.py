@@ -55,7 +55,7 @@ from activeview.training.datamodule import TrajectoryDataModule
 from activeview.world.catalog import N_ACTIONS, OBJECT_CLASSES
 
 ANCHOR_BATCH, ANCHOR_CONTEXT, ANCHOR_SIZE = 64, 10, 64
-ANCHOR_PRECISION = "bf16-mixed"  # the experiments' trainer.precision
+ANCHOR_PRECISION = "32-true"  # the experiments' default trainer.precision (float32)
 
 
 class ModelAndDataCLI(ActiveViewCLI):
