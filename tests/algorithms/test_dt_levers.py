@@ -12,7 +12,7 @@ import torch
 import activeview.algorithms.dt as dt_module
 import activeview.training.online as online_module
 from activeview.algorithms.dqn import DQNModule
-from activeview.algorithms.dt import DecisionTransformerModule
+from activeview.algorithms.dt import DecisionTransformerModule, relabel_returns
 from activeview.cli.fit import fit
 from activeview.models.decision_transformer import DTConfig
 from activeview.models.encoders import TARGET_FEATURES, ObservationConfig, TargetEncoderConfig
@@ -179,3 +179,61 @@ def test_the_lever_bundle_config_passes_a_fast_dev_run(tiny_dataset, tmp_path, b
     assert module.hparams.target_entropy == pytest.approx(HALF_LOG_7, abs=1e-3)
     assert "train/entropy_temperature" in cli.trainer.callback_metrics
     assert module.online  # the online stage ran its rollout after the one step
+
+
+def teacher_batch(rtg: float) -> dict[str, torch.Tensor]:
+    """Windows whose every step has Q* = (0, 1, ..., 6) and return-to-go ``rtg``."""
+    batch = window_batch()
+    batch["rtg"] = torch.full_like(batch["rtg"], rtg)
+    batch["teacher_q"] = torch.arange(N_ACTIONS, dtype=torch.float32).expand(4, 3, N_ACTIONS)
+    return batch
+
+
+def test_return_following_labels_are_the_teachers_above_the_best_value_and_follow_it_below():
+    following = target_only_module(
+        teacher_weight=1.0, teacher_temperature=0.1, teacher_conditioning="return"
+    )
+    plain = target_only_module(teacher_weight=1.0, teacher_temperature=0.1)
+    high = teacher_batch(rtg=9.0)
+    torch.testing.assert_close(
+        following.action_labels(high, N_ACTIONS), plain.action_labels(high, N_ACTIONS)
+    )
+    assert (plain.action_labels(high, N_ACTIONS).argmax(-1) == 6).all()
+    # Asked for 3, the Oracle collects it by action 3; for 2.5, actions 2 and 3 alike.
+    assert (following.action_labels(teacher_batch(3.0), N_ACTIONS).argmax(-1) == 3).all()
+    halfway = following.action_labels(teacher_batch(2.5), N_ACTIONS)
+    torch.testing.assert_close(halfway[:, 2], halfway[:, 3])
+    assert (halfway[:, 2] > 0.49).all()
+
+
+def test_relabelled_windows_ask_for_a_return_in_0_t_and_keep_their_rewards():
+    batch = window_batch(n=256)
+    batch["mask"][:, 0] = torch.arange(256) % 2 == 0  # every other window left-padded
+    batch["rtg"] = torch.where(batch["mask"], batch["rtg"], torch.zeros(()))
+    torch.manual_seed(0)
+    out = relabel_returns(batch, share=0.5, horizon=10)
+    moved = (out["rtg"] != batch["rtg"]).any(dim=1)
+    assert 0.35 < moved.float().mean() < 0.65
+    first = torch.where(batch["mask"][:, 0], out["rtg"][:, 0], out["rtg"][:, 1])
+    assert ((first >= 0) & (first <= 10)).all() and first[moved].std() > 2
+    real = batch["mask"][:, 1:] & batch["mask"][:, :-1]
+    torch.testing.assert_close(out["rtg"].diff(dim=1)[real], batch["rtg"].diff(dim=1)[real])
+    assert (out["rtg"][~batch["mask"]] == 0).all()
+    assert relabel_returns(batch, share=0.0, horizon=10) is batch
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"teacher_weight": 1.0, "teacher_conditioning": "value"}, "not one of none, return"),
+        ({"teacher_conditioning": "return"}, "set model.teacher_weight > 0"),
+        ({"teacher_weight": 1.0, "return_relabel": 0.5}, "set model.teacher_conditioning: return"),
+        (
+            {"teacher_weight": 1.0, "teacher_conditioning": "return", "return_relabel": 1.5},
+            r"model.return_relabel must lie in \[0, 1\]",
+        ),
+    ],
+)
+def test_bad_return_following_settings_are_refused_by_name(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        target_only_module(**kwargs)

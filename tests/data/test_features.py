@@ -222,9 +222,20 @@ def _no_pixels(observe):
     return wrapped
 
 
-@pytest.mark.parametrize("recipe", ["quickstart_teacher", "default_teacher"])
+RETURN_FOLLOWING = [
+    "--model.init_args.teacher_conditioning",
+    "return",
+    "--model.init_args.return_relabel",
+    "0.5",
+]
+
+
+@pytest.mark.parametrize(
+    ("recipe", "levers"),
+    [("quickstart_teacher", []), ("default_teacher", []), ("quickstart_teacher", RETURN_FOLLOWING)],
+)
 def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(
-    recipe, dataset, tmp_path
+    recipe, levers, dataset, tmp_path
 ):
     """The teacher recipes as shipped: cached features, the Oracle's labels, DAgger online."""
     args = [
@@ -232,6 +243,7 @@ def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(
         f"configs/experiment/{recipe}.yaml",
         "--data.dataset",
         str(dataset),
+        *levers,
     ]
     args += ["--data.buffer_size", "64", "--data.val_episodes", "8", "--data.cache_dir", "null"]
     args += ["--tracking.root", str(tmp_path / "mlruns"), "--trainer.fast_dev_run", "true"]

@@ -5,12 +5,13 @@ predicted action distribution (Eq. 4, lambda = 0.1 offline); the online stage of
 its own weight (plain cross-entropy by default). Validation rolls the greedy policy out on the
 validation floor plans and logs the evaluation metrics, per category and overall.
 
-Two levers beyond the paper, both off by default: ``augmentation`` (random shift and colour
-jitter of the training windows' views, :mod:`activeview.training.augmentation`) and
+Levers beyond the paper, all off by default: ``augmentation`` (random shift and colour
+jitter of the training windows' views, :mod:`activeview.training.augmentation`);
 ``target_entropy``, which learns lambda as the online DT does (Zheng et al. 2022): a
 temperature alpha = exp(log_alpha) weighs the entropy bonus, CE - alpha * H, and its own loss
 alpha * (H - target_entropy), H detached, raises alpha while the policy's entropy is below the
-target and lowers it above.
+target and lowers it above; and the Oracle as a teacher (``teacher_weight``), whose labels may
+follow the return-to-go (``teacher_conditioning: return``, with ``return_relabel``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from activeview.training.augmentation import AugmentationConfig, augment
 from activeview.training.policy_module import PolicyModule, TrainingDivergedError
 from activeview.utils.errors import ConfigError
 from activeview.world.catalog import N_ACTIONS
+
+TEACHER_CONDITIONING = ("none", "return")
 
 
 class DecisionTransformerModule(PolicyModule):
@@ -51,6 +54,15 @@ class DecisionTransformerModule(PolicyModule):
         teacher_temperature: softmax temperature of the teacher's labels, in units of return:
             near 0 spreads the label over the optimal actions only, larger values also over
             actions that are nearly as good.
+        teacher_conditioning: ``none``: the teacher's labels ignore the return-to-go.
+            ``return``: they are ``softmax(-|Q* - g| / teacher_temperature)`` for the step's
+            return-to-go g, the actions from which the Oracle would collect g: the same labels
+            as ``none`` wherever g is at least the best ``Q*``, worse actions below it, so the
+            return-to-go becomes a command the policy follows.
+        return_relabel: the share of training windows whose return-to-go is redrawn (0: the
+            trajectories' own, the paper): one offset per window makes its first real step ask
+            for a return uniform in [0, T], the steps' differences (the rewards) kept. Needs
+            ``teacher_conditioning: return``, which gives the new returns their labels.
         method: the method's name in reports and run tags.
         seed: seeds dropout (and augmentation) per training step and the validation rollouts,
             so a resumed run is identical.
@@ -89,6 +101,8 @@ class DecisionTransformerModule(PolicyModule):
         augmentation: AugmentationConfig = AugmentationConfig(),
         target_entropy: float | None = None,
         temperature_learning_rate: float = 1e-3,
+        teacher_conditioning: str = "none",
+        return_relabel: float = 0.0,
     ) -> None:
         super().__init__()
         for name, value in (
@@ -110,6 +124,7 @@ class DecisionTransformerModule(PolicyModule):
         if warmup_steps < 0:
             raise ValueError(f"model.warmup_steps must be >= 0, got {warmup_steps}")
         check_target_entropy(target_entropy, entropy_weight, temperature_learning_rate)
+        check_teacher_conditioning(teacher_conditioning, teacher_weight, return_relabel)
         augmentation.check_keys(observation.keys)
         self.save_hyperparameters()
         # hparams may hold the configs as plain dicts (LightningCLI records what it parsed).
@@ -159,6 +174,7 @@ class DecisionTransformerModule(PolicyModule):
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_index: int) -> torch.Tensor:
         batch = augment(batch, self.augmentation)
+        batch = relabel_returns(batch, self.hparams.return_relabel, self.horizon)
         logits = self.model(batch)
         mask = batch["mask"]
         log_probs = F.log_softmax(logits[mask].float(), dim=-1)
@@ -202,7 +218,11 @@ class DecisionTransformerModule(PolicyModule):
                 f"model.teacher_weight={beta} needs the teacher's action values in the batch: "
                 "set data.teacher: oracle"
             )
-        teacher = F.softmax(batch["teacher_q"][mask].float() / self.hparams.teacher_temperature, -1)
+        values = batch["teacher_q"][mask].float()
+        if self.hparams.teacher_conditioning == "return":
+            # Equals values - g where g exceeds every value: the softmax is then the same.
+            values = -(values - batch["rtg"][mask].float()[:, None]).abs()
+        teacher = F.softmax(values / self.hparams.teacher_temperature, -1)
         return (1.0 - beta) * labels + beta * teacher
 
     def configure_optimizers(self) -> dict[str, Any]:
@@ -235,6 +255,43 @@ def warmup_fraction(step: int, warmup_steps: int) -> float:
 
 def constant_fraction(step: int) -> float:
     return 1.0
+
+
+def relabel_returns(batch: dict[str, Tensor], share: float, horizon: int) -> dict[str, Tensor]:
+    """A copy of the window batch in which about ``share`` of the windows ask for a new return:
+    their returns-to-go move by one offset per window, so that the first real step's is uniform
+    in [0, horizon]; padded steps stay 0."""
+    if share == 0:
+        return batch
+    rtg, mask = batch["rtg"], batch["mask"]
+    windows = rtg.shape[0]
+    chosen = torch.rand(windows, device=rtg.device) < share
+    first = rtg.gather(1, mask.int().argmax(dim=1, keepdim=True))
+    command = torch.rand(windows, 1, device=rtg.device) * horizon
+    moved = torch.where(mask, rtg - first + command, torch.zeros_like(rtg))
+    return dict(batch) | {"rtg": torch.where(chosen[:, None], moved, rtg)}
+
+
+def check_teacher_conditioning(conditioning: str, teacher_weight: float, relabel: float) -> None:
+    """Return-following labels need the teacher; redrawn returns need labels that follow them."""
+    if conditioning not in TEACHER_CONDITIONING:
+        raise ConfigError(
+            f"model.teacher_conditioning={conditioning!r} is not one of "
+            f"{', '.join(TEACHER_CONDITIONING)}"
+        )
+    if conditioning == "return" and teacher_weight == 0:
+        raise ConfigError(
+            "model.teacher_conditioning: return shapes the teacher's labels: set "
+            "model.teacher_weight > 0 and data.teacher: oracle"
+        )
+    if not 0.0 <= relabel <= 1.0:
+        raise ConfigError(f"model.return_relabel must lie in [0, 1], got {relabel}")
+    if relabel > 0 and conditioning != "return":
+        raise ConfigError(
+            f"model.return_relabel={relabel} redraws returns that the buffer's labels ignore: "
+            "set model.teacher_conditioning: return (with the Oracle teacher) or "
+            "model.return_relabel: 0"
+        )
 
 
 def check_target_entropy(
