@@ -17,3 +17,9 @@ levers:
   oracle-teacher-paper-budget:
     config: configs/experiment/default_teacher.yaml
     note: N = 2000 Expert trajectories, 4000 online episodes (the paper's 1000 per category)
+  oracle-teacher-return-following:
+    config: configs/experiment/quickstart_teacher.yaml
+    overrides:
+      model.init_args.teacher_conditioning: return
+      model.init_args.return_relabel: 1.0
+    note: labels softmax(-|Q* - g| / 0.1) for each step's return-to-go g, every window asking for a return uniform in [0, T]
