@@ -227,7 +227,6 @@ def test_relabelled_windows_ask_for_a_return_in_0_t_and_keep_their_rewards():
     [
         ({"teacher_weight": 1.0, "teacher_conditioning": "value"}, "not one of none, return"),
         ({"teacher_conditioning": "return"}, "set model.teacher_weight > 0"),
-        ({"teacher_weight": 1.0, "return_relabel": 0.5}, "set model.teacher_conditioning: return"),
         (
             {"teacher_weight": 1.0, "teacher_conditioning": "return", "return_relabel": 1.5},
             r"model.return_relabel must lie in \[0, 1\]",

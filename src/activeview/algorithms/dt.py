@@ -273,7 +273,7 @@ def relabel_returns(batch: dict[str, Tensor], share: float, horizon: int) -> dic
 
 
 def check_teacher_conditioning(conditioning: str, teacher_weight: float, relabel: float) -> None:
-    """Return-following labels need the teacher; redrawn returns need labels that follow them."""
+    """Return-following labels need the teacher."""
     if conditioning not in TEACHER_CONDITIONING:
         raise ConfigError(
             f"model.teacher_conditioning={conditioning!r} is not one of "
@@ -286,12 +286,6 @@ def check_teacher_conditioning(conditioning: str, teacher_weight: float, relabel
         )
     if not 0.0 <= relabel <= 1.0:
         raise ConfigError(f"model.return_relabel must lie in [0, 1], got {relabel}")
-    if relabel > 0 and conditioning != "return":
-        raise ConfigError(
-            f"model.return_relabel={relabel} redraws returns that the buffer's labels ignore: "
-            "set model.teacher_conditioning: return (with the Oracle teacher) or "
-            "model.return_relabel: 0"
-        )
 
 
 def check_target_entropy(
