@@ -9,6 +9,7 @@ import pytest
 from activeview.envs import BatchedEnv
 from activeview.evaluation import plot_episode, plot_reward_map, plot_rtg_curve, rollout
 from activeview.evaluation.diagnostics import RTGCurve
+from activeview.evaluation.figures import plot_rtg_curves
 from activeview.policies import ExpertPolicy
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -47,4 +48,11 @@ def test_reward_map_of_an_empty_slot_is_an_error(scene_bank, tmp_path):
 def test_rtg_curve_is_a_png_of_its_size(tmp_path):
     curve = RTGCurve(np.array([2.0, 6.0, 10.0]), np.array([1.0, 1.5, 1.2]), expert_reward_mean=1.4)
     image = read_png(plot_rtg_curve(curve, tmp_path / "rtg.png", size=(320, 200)))
+    assert image.shape[:2] == (200, 320) and image.std() > 0
+
+
+def test_rtg_curves_of_several_levers_are_one_png_of_its_size(tmp_path):
+    targets = np.array([2.0, 6.0, 10.0])
+    curves = {"a": np.array([[1.0, 2.0, 3.0], [1.2, 2.1, 2.8]]), "b": np.ones((3, 3))}
+    image = read_png(plot_rtg_curves(targets, curves, tmp_path / "rtg.png", size=(320, 200)))
     assert image.shape[:2] == (200, 320) and image.std() > 0

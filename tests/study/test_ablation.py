@@ -1,11 +1,18 @@
 """Lever ablations: the file is checked whole, fits are planned per lever and seed, the table is
 each row's multiple of the Expert on the same episodes."""
 
+import numpy as np
 import pytest
 
 from activeview.cli.main import main
 from activeview.evaluation.evaluate import evaluate
-from activeview.study.ablation import ablation_table, load_ablation, plan_fits
+from activeview.study.ablation import (
+    ablation_table,
+    curve_matrix,
+    load_ablation,
+    plan_fits,
+    rtg_table,
+)
 from activeview.utils.errors import ConfigError
 
 CONFIG = "configs/experiment/quickstart_cached.yaml"
@@ -83,3 +90,28 @@ def test_the_command_names_a_missing_ablation_file_in_one_line(tmp_path, capsys)
     error = capsys.readouterr().err.strip()
     assert code == 2 and error.startswith("error: ") and "absent.yaml" in error
     assert len(error.splitlines()) == 1
+
+
+def test_the_rtg_table_gives_each_targets_reward_over_seeds_and_how_many_seeds_rise(tmp_path):
+    ablation = spec(tmp_path)
+    targets = [2.0, 6.0, 10.0]
+    rising = curve_matrix(
+        "rising", [{2.0: 1.0, 6.0: 2.0, 10.0: 3.0}, {10.0: 4.0, 2.0: 1.0, 6.0: 2.0}], targets
+    )
+    flat = curve_matrix("flat", [{2.0: 2.0, 6.0: 2.5, 10.0: 2.5}], targets)
+    table = rtg_table(ablation, targets, {"rising": rising, "flat": flat})
+    assert table.header[2:5] == ("R = 2", "R = 6", "R = 10")
+    assert table.rows[0] == (
+        "rising",
+        "2/3",
+        "1.00 ± 0.00 (2/3 seeds)",
+        "2.00 ± 0.00 (2/3 seeds)",
+        "3.50 ± 0.71 (2/3 seeds)",
+        "1.00 ± 0.00 (2/3 seeds)",
+        "2/2",
+    )
+    assert table.rows[1][-1] == "0/1"  # 6 -> 10 does not rise
+    assert table.records[0]["val_reward_10"] == pytest.approx(3.5)
+    with pytest.raises(ConfigError, match="other targets than the ablation's other fits"):
+        curve_matrix("odd", [{2.0: 1.0, 8.0: 1.0}], targets)
+    np.testing.assert_array_equal(rising[1], [1.0, 2.0, 4.0])

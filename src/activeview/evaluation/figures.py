@@ -193,6 +193,28 @@ def plot_rtg_curve(curve: RTGCurve, path: str | Path, size: tuple[int, int] = (6
     return _save(fig, path)
 
 
+def plot_rtg_curves(
+    targets: np.ndarray,
+    curves: Mapping[str, np.ndarray],
+    path: str | Path,
+    size: tuple[int, int] = (640, 400),
+) -> Path:
+    """Several policies' RTG curves: per name, the mean over its (seeds, targets) rewards with
+    the band between the lowest and highest seed."""
+    fig = Figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
+    ax = fig.add_subplot()
+    for name, rewards in curves.items():
+        (line,) = ax.plot(targets, rewards.mean(axis=0), "o-", label=f"{name} ({len(rewards)})")
+        ax.fill_between(
+            targets, rewards.min(axis=0), rewards.max(axis=0), color=line.get_color(), alpha=0.2
+        )
+    ax.set_xlabel("target return (first return-to-go)")
+    ax.set_ylabel("mean episode reward (val)")
+    ax.set_title("RTG curves: mean over seeds, band from the lowest to the highest seed")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
 def _draw_box(
     ax: Axes, box: np.ndarray, width: int, height: int, colour: str, style: str = "solid"
 ) -> None:

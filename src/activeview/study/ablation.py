@@ -7,7 +7,9 @@ experiment, named after the lever and seed. A run already FINISHED with the same
 interrupted ablation resumes. The table is built from the runs' evaluation reports: one row
 per lever with the mean reward over seeds, its ratio to the Expert's on the very episodes the
 fits were evaluated on (a hierarchical bootstrap over seeds and episodes), per category, and
-the failure rate beside the Expert's.
+the failure rate beside the Expert's. Where the fits logged their RTG curves (return-conditioned
+policies), ``rtg_curve.md`` / ``.csv`` / ``.png`` give each row's validation reward per target
+return over seeds.
 """
 
 from __future__ import annotations
@@ -19,9 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from activeview.data import load_bank
 from activeview.evaluation.evaluate import evaluate
+from activeview.evaluation.figures import plot_rtg_curves
 from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.statistics import ratio_to_reference
 from activeview.study.launchers import LocalLauncher, Outcome, Store
@@ -177,6 +181,102 @@ def read_reports(spec: AblationFile) -> dict[str, list[EvaluationReport]]:
     return reports
 
 
+RTG_METRIC = "rtg/val_reward_"
+
+
+def read_rtg_curves(spec: AblationFile) -> dict[str, list[dict[float, float]]]:
+    """Each lever's RTG curves ``{target: validation reward}``, one per finished seed that
+    logged one (the DT's fits log theirs at the end of training)."""
+    store = open_ablation_store(spec)
+    plan = plan_fits(spec)
+    done = finished_fits(store, plan)
+    curves: dict[str, list[dict[float, float]]] = {name: [] for name in spec.levers}
+    for run in plan:
+        run_id = done.get(run.label)
+        if run_id is None:
+            continue
+        metrics = store.client.get_run(run_id).data.metrics
+        curve = {
+            float(key.removeprefix(RTG_METRIC)): value
+            for key, value in metrics.items()
+            if key.startswith(RTG_METRIC)
+        }
+        if curve:
+            curves[run.method].append(curve)
+    return {name: runs for name, runs in curves.items() if runs}
+
+
+def curve_targets(curves: Mapping[str, Sequence[dict[float, float]]]) -> list[float]:
+    return sorted({target for runs in curves.values() for curve in runs for target in curve})
+
+
+def curve_matrix(
+    name: str, runs: Sequence[dict[float, float]], targets: Sequence[float]
+) -> np.ndarray:
+    """(seeds, targets) rewards of one lever's curves, which must share their targets."""
+    if any(sorted(curve) != list(targets) for curve in runs):
+        raise ConfigError(
+            f"{name}: its fits logged RTG curves over other targets than the ablation's other "
+            f"fits ({list(targets)}): give every fit the same diagnostics.rtg_targets"
+        )
+    return np.array([[curve[t] for t in targets] for curve in runs], dtype=np.float64)
+
+
+def rtg_table(
+    spec: AblationFile, targets: Sequence[float], curves: Mapping[str, np.ndarray]
+) -> Table:
+    """One row per lever from its (seeds, targets) curves: the validation reward at each
+    target over seeds, its rank correlation with the target and how many seeds rise strictly
+    from each target to the next."""
+    rows, records = [], []
+    for name, rewards in curves.items():
+        seeds = len(rewards)
+        spearman = SeedSummary(
+            tuple(float(stats.spearmanr(targets, row).statistic) for row in rewards),
+            len(spec.seeds),
+        )
+        rising = int((np.diff(rewards, axis=1) > 0).all(axis=1).sum())
+        cells = [SeedSummary(tuple(column), len(spec.seeds)) for column in rewards.T]
+        rows.append(
+            (
+                name,
+                f"{seeds}/{len(spec.seeds)}",
+                *(cell.format() for cell in cells),
+                spearman.format(),
+                f"{rising}/{seeds}",
+            )
+        )
+        records.append(
+            {
+                "lever": name,
+                "seeds": seeds,
+                **{f"val_reward_{t:g}": c.mean for t, c in zip(targets, cells, strict=True)},
+                "spearman": spearman.mean,
+                "rising_seeds": rising,
+            }
+        )
+    header = (
+        "lever",
+        "seeds",
+        *(f"R = {t:g}" for t in targets),
+        "Spearman",
+        "seeds rising at every step",
+    )
+    notes = (
+        "Validation reward (mean ± sd over seeds) of the greedy policy after training, rolled "
+        "out from each target return (its first return-to-go) on the validation plans "
+        "(`rtg/val_reward_<R>` of each fit).",
+    )
+    return Table(
+        "rtg_curve",
+        f"RTG curves ({spec.experiment})",
+        header,
+        tuple(rows),
+        tuple(records),
+        notes,
+    )
+
+
 def expert_report(spec: AblationFile, like: EvaluationReport) -> EvaluationReport:
     """The Expert on the episodes ``like`` was evaluated on (same split, count and seed)."""
     bank = load_bank(spec.dataset, list(like.categories), splits=[like.split], images=False)
@@ -300,4 +400,12 @@ def write_ablation(spec: AblationFile, out: Path) -> Table | None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "ablation.md").write_text(table.markdown())
     (out / "ablation.csv").write_text(table.csv())
+    curves = read_rtg_curves(spec)
+    if curves:
+        targets = curve_targets(curves)
+        matrices = {name: curve_matrix(name, runs, targets) for name, runs in curves.items()}
+        rtg = rtg_table(spec, targets, matrices)
+        (out / "rtg_curve.md").write_text(rtg.markdown())
+        (out / "rtg_curve.csv").write_text(rtg.csv())
+        plot_rtg_curves(np.asarray(targets), matrices, out / "rtg_curve.png")
     return table
