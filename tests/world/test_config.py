@@ -1,7 +1,10 @@
+import dataclasses
+
 import pytest
 
 from activeview.utils.config import ConfigError
 from activeview.world.config import WorldConfig, load_world_config
+from activeview.world.floorplan import generate_floorplan
 
 
 def write(tmp_path, text):
@@ -17,6 +20,17 @@ def test_shipped_configs_load_and_quickstart_shares_the_default_plans():
     assert (default.splits.train, default.splits.val, default.splits.test) == (20, 5, 5)
     assert quick.seed == default.seed and quick.layout == default.layout
     assert quick.camera == default.camera
+
+
+def test_the_60_plan_world_is_the_default_world_with_more_training_plans():
+    default = load_world_config("configs/world/default.yaml")
+    wide = load_world_config("configs/world/default_60.yaml")
+    assert dataclasses.replace(wide, name="default", splits=default.splits) == default
+    assert (wide.splits.train, wide.splits.val, wide.splits.test) == (60, 5, 5)
+    for split, index in (("test", 4), ("val", 0), ("train", 19)):
+        assert repr(generate_floorplan(wide, "kitchen", split, index)) == repr(
+            generate_floorplan(default, "kitchen", split, index)
+        )
 
 
 def test_unknown_key_names_the_key_and_the_valid_ones(tmp_path):

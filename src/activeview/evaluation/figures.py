@@ -210,7 +210,7 @@ def plot_rtg_curves(
         )
     ax.set_xlabel("target return (first return-to-go)")
     ax.set_ylabel("mean episode reward (val)")
-    ax.set_title("RTG curves: mean over seeds, band from the lowest to the highest seed")
+    ax.set_title("RTG curves: mean over seeds, band from lowest to highest")
     ax.legend(fontsize=8)
     return _save(fig, path)
 
