@@ -12,3 +12,9 @@ levers:
   oracle-teacher-paper-budget-60-plans:
     config: configs/experiment/default_teacher.yaml
     note: default_teacher.yaml (N = 2000, 4000 online episodes) on 60 training plans per category
+  oracle-teacher-return-following-paper-budget-60-plans:
+    config: configs/experiment/default_teacher.yaml
+    overrides:
+      model.init_args.teacher_conditioning: return
+      model.init_args.return_relabel: 1.0
+    note: the same with return-following labels, every window asking for a return uniform in [0, T]
