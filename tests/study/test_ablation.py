@@ -115,3 +115,22 @@ def test_the_rtg_table_gives_each_targets_reward_over_seeds_and_how_many_seeds_r
     with pytest.raises(ConfigError, match="other targets than the ablation's other fits"):
         curve_matrix("odd", [{2.0: 1.0, 8.0: 1.0}], targets)
     np.testing.assert_array_equal(rising[1], [1.0, 2.0, 4.0])
+
+
+def test_the_command_runs_each_fit_once_and_writes_the_table_and_the_rtg_curves(
+    tmp_path, tiny_dataset, capsys
+):
+    levers = "  tiny: {config: configs/experiment/tiny.yaml}\n"
+    extra = f"tracking_root: {tmp_path / 'mlruns'}\n"
+    text = f"dataset: {tiny_dataset}\nexperiment: e2e\nseeds: [0]\n{extra}levers:\n{levers}"
+    config = write(tmp_path, text)
+    out = tmp_path / "out"
+    assert main(["ablation", "--config", str(config), "--out", str(out)]) == 0
+    table = (out / "ablation.md").read_text()
+    assert "| tiny | 1/1 |" in table
+    curves = (out / "rtg_curve.md").read_text()
+    assert "| tiny | 1/1 |" in curves and "R = 10" in curves
+    assert (out / "rtg_curve.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main(["ablation", "--config", str(config), "--out", str(out)]) == 0
+    assert "1 of 1 fits finished already; running 0" in capsys.readouterr().out
