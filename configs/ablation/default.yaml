@@ -23,3 +23,9 @@ levers:
       model.init_args.teacher_conditioning: return
       model.init_args.return_relabel: 1.0
     note: labels softmax(-|Q* - g| / 0.1) for each step's return-to-go g, every window asking for a return uniform in [0, T]
+  oracle-teacher-return-following-paper-budget:
+    config: configs/experiment/default_teacher.yaml
+    overrides:
+      model.init_args.teacher_conditioning: return
+      model.init_args.return_relabel: 1.0
+    note: return-following labels at the paper's budget (N = 2000, 4000 online episodes)
