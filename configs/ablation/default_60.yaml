@@ -18,3 +18,8 @@ levers:
       model.init_args.teacher_conditioning: return
       model.init_args.return_relabel: 1.0
     note: the same with return-following labels, every window asking for a return uniform in [0, T]
+  redrawn-returns-control-paper-budget-60-plans:
+    config: configs/experiment/default_teacher.yaml
+    overrides:
+      model.init_args.return_relabel: 1.0
+    note: every window's return redrawn, the labels ignoring it (the return-to-go carries no information); the control of return-following
