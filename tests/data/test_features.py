@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from activeview.cli.fit import fit
 from activeview.cli.main import main
@@ -232,7 +234,12 @@ RETURN_FOLLOWING = [
 
 @pytest.mark.parametrize(
     ("recipe", "levers"),
-    [("quickstart_teacher", []), ("default_teacher", []), ("quickstart_teacher", RETURN_FOLLOWING)],
+    [
+        ("quickstart_teacher", []),
+        ("default_teacher", []),
+        ("quickstart_teacher", RETURN_FOLLOWING),
+        ("default_60_teacher_rtg", []),
+    ],
 )
 def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(
     recipe, levers, dataset, tmp_path
@@ -248,3 +255,28 @@ def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(
     args += ["--data.buffer_size", "64", "--data.val_episodes", "8", "--data.cache_dir", "null"]
     args += ["--tracking.root", str(tmp_path / "mlruns"), "--trainer.fast_dev_run", "true"]
     assert fit(args) is None
+
+
+def test_the_best_recipe_is_the_paper_budget_teacher_with_return_following_on_60_plans():
+    def flat(path: str) -> dict:
+        out, stack = {}, [("", yaml.safe_load(Path(path).read_text()))]
+        while stack:
+            prefix, node = stack.pop()
+            for key, value in node.items():
+                if isinstance(value, dict):
+                    stack.append((f"{prefix}{key}.", value))
+                else:
+                    out[f"{prefix}{key}"] = value
+        return out
+
+    base = flat("configs/experiment/default_teacher.yaml")
+    best = flat("configs/experiment/default_60_teacher_rtg.yaml")
+    changed = {
+        key: best.get(key) for key in base.keys() | best.keys() if base.get(key) != best.get(key)
+    }
+    assert changed == {
+        "model.init_args.teacher_conditioning": "return",
+        "model.init_args.return_relabel": 1.0,
+        "data.dataset": "data/default_60",
+        "tracking.experiment": "default-60-teacher-rtg",
+    }
