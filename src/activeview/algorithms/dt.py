@@ -61,8 +61,9 @@ class DecisionTransformerModule(PolicyModule):
             return-to-go becomes a command the policy follows.
         return_relabel: the share of training windows whose return-to-go is redrawn (0: the
             trajectories' own, the paper): one offset per window makes its first real step ask
-            for a return uniform in [0, T], the steps' differences (the rewards) kept. Needs
-            ``teacher_conditioning: return``, which gives the new returns their labels.
+            for a return uniform in [0, T], the steps' differences (the rewards) kept. With
+            ``teacher_conditioning: return`` the teacher labels the new returns; without it the
+            return-to-go carries no information (the control of that lever).
         method: the method's name in reports and run tags.
         seed: seeds dropout (and augmentation) per training step and the validation rollouts,
             so a resumed run is identical.

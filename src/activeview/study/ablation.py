@@ -163,21 +163,24 @@ def run_ablation(
     return outcomes
 
 
-def read_reports(spec: AblationFile) -> dict[str, list[EvaluationReport]]:
-    """Each lever's test reports (one per finished seed), from the store."""
+def finished_runs(spec: AblationFile) -> tuple[Store, list[tuple[str, str]]]:
+    """The store and (lever, run id) of each planned fit that finished, in plan order."""
     store = open_ablation_store(spec)
     plan = plan_fits(spec)
     done = finished_fits(store, plan)
+    return store, [(run.method, done[run.label]) for run in plan if run.label in done]
+
+
+def read_reports(spec: AblationFile) -> dict[str, list[EvaluationReport]]:
+    """Each lever's test reports (one per finished seed), from the store."""
+    store, runs = finished_runs(spec)
     client = store.client
     reports: dict[str, list[EvaluationReport]] = {name: [] for name in spec.levers}
     with environment_variable(PROGRESS_BAR, "false"):
-        for run in plan:
-            run_id = done.get(run.label)
-            if run_id is None:
-                continue
+        for lever, run_id in runs:
             split = client.get_run(run_id).data.params.get("evaluation.split", "test")
             text = Path(client.download_artifacts(run_id, f"evaluation/{split}.json")).read_text()
-            reports[run.method].append(EvaluationReport.from_json(json.loads(text)))
+            reports[lever].append(EvaluationReport.from_json(json.loads(text)))
     return reports
 
 
@@ -187,14 +190,9 @@ RTG_METRIC = "rtg/val_reward_"
 def read_rtg_curves(spec: AblationFile) -> dict[str, list[dict[float, float]]]:
     """Each lever's RTG curves ``{target: validation reward}``, one per finished seed that
     logged one (the DT's fits log theirs at the end of training)."""
-    store = open_ablation_store(spec)
-    plan = plan_fits(spec)
-    done = finished_fits(store, plan)
+    store, runs = finished_runs(spec)
     curves: dict[str, list[dict[float, float]]] = {name: [] for name in spec.levers}
-    for run in plan:
-        run_id = done.get(run.label)
-        if run_id is None:
-            continue
+    for lever, run_id in runs:
         metrics = store.client.get_run(run_id).data.metrics
         curve = {
             float(key.removeprefix(RTG_METRIC)): value
@@ -202,7 +200,7 @@ def read_rtg_curves(spec: AblationFile) -> dict[str, list[dict[float, float]]]:
             if key.startswith(RTG_METRIC)
         }
         if curve:
-            curves[run.method].append(curve)
+            curves[lever].append(curve)
     return {name: runs for name, runs in curves.items() if runs}
 
 
