@@ -1,9 +1,12 @@
 """Lever ablations: the file is checked whole, fits are planned per lever and seed, the table is
 each row's multiple of the Expert on the same episodes."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from activeview.cli.fit import build_cli
 from activeview.cli.main import main
 from activeview.evaluation.evaluate import evaluate
 from activeview.study.ablation import (
@@ -38,6 +41,16 @@ def test_the_shipped_ablation_plans_one_fit_per_lever_and_seed():
     assert teacher.args[teacher.args.index("--seed_everything") + 1] == "2"
     mixture = next(fit for fit in fits if fit.method == "behaviour-mixture")
     assert '{"oracle": 0.5, "expert": 0.5}' in mixture.args
+
+
+@pytest.mark.parametrize("path", sorted(Path("configs/ablation").glob("*.yaml")), ids=str)
+def test_every_shipped_row_parses_as_a_fit_with_its_overrides(path, tiny_dataset):
+    # A mistyped override key would otherwise surface only when its fit starts, hours in.
+    for fit in plan_fits(load_ablation(path, dataset=tiny_dataset)):
+        if fit.seed == 0:
+            args = ["--config", str(fit.config), *fit.args, "--trainer.fast_dev_run", "true"]
+            cli = build_cli(args)
+            assert cli.datamodule.dataset == str(tiny_dataset) and cli.model.hparams.seed == 0
 
 
 @pytest.mark.parametrize(
