@@ -1,8 +1,8 @@
 # The end-to-end levers from the online DT and DrQ (issue: the paper's effect) on the quickstart
 # world: quickstart.yaml (32 px encoders trained end to end, the return sampler) with random shift
 # and colour jitter of the training views, a learned entropy temperature (Zheng et al. 2022), or
-# an exploration return above the evaluation one; quickstart_levers.yaml is the first two
-# together. 3 seeds, the same 1000 test episodes. Regenerate with
+# an exploration return above the evaluation one (quickstart_levers.yaml is the first two
+# together). 3 seeds, the same 1000 test episodes. Regenerate with
 #   activeview ablation --config configs/ablation/quickstart_levers.yaml --out reports/ablation_levers
 dataset: data/quickstart
 experiment: ablation-quickstart-levers
@@ -27,6 +27,3 @@ levers:
     overrides:
       online.target_return: 20.0
     note: the online rollouts ask for a return of 20, twice the evaluation's T = 10 (the online DT's exploration return)
-  augmentation-and-learned-entropy:
-    config: configs/experiment/quickstart_levers.yaml
-    note: quickstart_levers.yaml, the two together
