@@ -130,7 +130,7 @@ def test_the_rtg_table_gives_each_targets_reward_over_seeds_and_how_many_seeds_r
     np.testing.assert_array_equal(rising[1], [1.0, 2.0, 4.0])
 
 
-def test_the_command_runs_each_fit_once_and_writes_the_table_and_the_rtg_curves(
+def test_the_command_runs_each_fit_once_and_writes_a_table_per_protocol_and_the_rtg_curves(
     tmp_path, tiny_dataset, capsys
 ):
     levers = "  tiny: {config: configs/experiment/tiny.yaml}\n"
@@ -140,7 +140,10 @@ def test_the_command_runs_each_fit_once_and_writes_the_table_and_the_rtg_curves(
     out = tmp_path / "out"
     assert main(["ablation", "--config", str(config), "--out", str(out)]) == 0
     table = (out / "ablation.md").read_text()
-    assert "| tiny | 1/1 |" in table
+    assert "| tiny | 1/1 |" in table and "Expert on the same 20 test episodes" in table
+    heldout = (out / "ablation_train_heldout.md").read_text()
+    assert "| tiny | 1/1 |" in heldout and "20 train-heldout episodes" in heldout
+    assert "| tiny | 1/1 |" in (out / "ablation_test_offline.md").read_text()
     curves = (out / "rtg_curve.md").read_text()
     assert "| tiny | 1/1 |" in curves and "R = 10" in curves
     assert (out / "rtg_curve.png").stat().st_size > 0

@@ -11,7 +11,8 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
         "ablation",
         allow_abbrev=False,
         help="train every lever of an ablation file x its seeds (skipping finished fits), then "
-        "write the ablation table (Markdown, CSV) against the Expert on the same episodes",
+        "write the ablation tables (Markdown, CSV; the headline split, the paper's protocol, the "
+        "offline stage) against the Expert on the same episodes",
     )
     parser.add_argument(
         "--config", required=True, type=Path, help="e.g. configs/ablation/quickstart.yaml"
@@ -34,10 +35,10 @@ def ablation_command(args: argparse.Namespace) -> int:
         if args.table_only
         else [o for o in run_ablation(spec, args.out) if o.status != "finished"]
     )
-    table = write_ablation(spec, args.out)
-    if table is None:
+    tables = write_ablation(spec, args.out)
+    if not tables:
         print("no fit of this ablation has finished yet: nothing to tabulate")
         return 1
-    print(table.markdown())
-    print(f"wrote {args.out / 'ablation.md'} and {args.out / 'ablation.csv'}")
+    print(tables[0].markdown())
+    print(f"wrote {', '.join(str(args.out / t.name) + '.md' for t in tables)} (and .csv)")
     return 1 if failed else 0

@@ -7,9 +7,11 @@ experiment, named after the lever and seed. A run already FINISHED with the same
 interrupted ablation resumes. The table is built from the runs' evaluation reports: one row
 per lever with the mean reward over seeds, its ratio to the Expert's on the very episodes the
 fits were evaluated on (a hierarchical bootstrap over seeds and episodes), per category, and
-the failure rate beside the Expert's. Where the fits logged their RTG curves (return-conditioned
-policies), ``rtg_curve.md`` / ``.csv`` / ``.png`` give each row's validation reward per target
-return over seeds.
+the failure rate beside the Expert's. Each evaluation the fits logged gets its own table: the
+headline split (``ablation.md``), the paper's protocol (``ablation_train_heldout.md``) and the
+offline stage (``ablation_test_offline.md``, DT-Offline of an online recipe). Where the fits
+logged their RTG curves (return-conditioned policies), ``rtg_curve.md`` / ``.csv`` / ``.png``
+give each row's validation reward per target return over seeds.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from scipy import stats
 
 from activeview.data import load_bank
+from activeview.envs.episodes import DEFAULT_HELDOUT_FRACTION, stored_split
 from activeview.evaluation.evaluate import evaluate
 from activeview.evaluation.figures import plot_rtg_curves
 from activeview.evaluation.report import EvaluationReport
@@ -171,16 +174,36 @@ def finished_runs(spec: AblationFile) -> tuple[Store, list[tuple[str, str]]]:
     return store, [(run.method, done[run.label]) for run in plan if run.label in done]
 
 
-def read_reports(spec: AblationFile) -> dict[str, list[EvaluationReport]]:
-    """Each lever's test reports (one per finished seed), from the store."""
+def headline_stem(store: Store, run_id: str) -> str:
+    """The artefact stem of a fit's headline evaluation (``test`` unless it set another split)."""
+    split = store.client.get_run(run_id).data.params.get("evaluation.split", "test")
+    return split.replace("-", "_")
+
+
+def evaluation_stems(store: Store, run_id: str) -> list[str]:
+    """The evaluations a fit logged (``evaluation/<stem>.json``), its headline first: the
+    paper's protocol ``train_heldout`` and the offline stage ``<split>_offline`` besides."""
+    names = [Path(item.path).name for item in store.client.list_artifacts(run_id, "evaluation")]
+    stems = sorted(name.removesuffix(".json") for name in names if name.endswith(".json"))
+    headline = headline_stem(store, run_id)
+    return [headline, *(stem for stem in stems if stem != headline)]
+
+
+def read_reports(
+    spec: AblationFile, stem: str | None = None
+) -> dict[str, list[EvaluationReport]]:
+    """Each lever's reports of one evaluation, one per finished seed that logged it: ``stem``
+    None is each fit's headline split, else an artefact stem (``train_heldout``)."""
     store, runs = finished_runs(spec)
     client = store.client
     reports: dict[str, list[EvaluationReport]] = {name: [] for name in spec.levers}
     with environment_variable(PROGRESS_BAR, "false"):
         for lever, run_id in runs:
-            split = client.get_run(run_id).data.params.get("evaluation.split", "test")
-            text = Path(client.download_artifacts(run_id, f"evaluation/{split}.json")).read_text()
-            reports[lever].append(EvaluationReport.from_json(json.loads(text)))
+            wanted = stem or headline_stem(store, run_id)
+            if wanted not in evaluation_stems(store, run_id):
+                continue
+            path = client.download_artifacts(run_id, f"evaluation/{wanted}.json")
+            reports[lever].append(EvaluationReport.from_json(json.loads(Path(path).read_text())))
     return reports
 
 
@@ -277,9 +300,20 @@ def rtg_table(
 
 def expert_report(spec: AblationFile, like: EvaluationReport) -> EvaluationReport:
     """The Expert on the episodes ``like`` was evaluated on (same split, count and seed)."""
-    bank = load_bank(spec.dataset, list(like.categories), splits=[like.split], images=False)
+    bank = load_bank(
+        spec.dataset, list(like.categories), splits=[stored_split(like.split)], images=False
+    )
     episodes = like.overall.episodes
-    return evaluate(bank, "expert", like.split, episodes, like.seed or 0, like.horizon)
+    fraction = like.heldout_fraction
+    return evaluate(
+        bank,
+        "expert",
+        like.split,
+        episodes,
+        like.seed or 0,
+        like.horizon,
+        DEFAULT_HELDOUT_FRACTION if fraction is None else fraction,
+    )
 
 
 def episode_matrix(
@@ -305,9 +339,13 @@ def episode_matrix(
 
 
 def ablation_table(
-    spec: AblationFile, reports: Mapping[str, Sequence[EvaluationReport]], expert: EvaluationReport
+    spec: AblationFile,
+    reports: Mapping[str, Sequence[EvaluationReport]],
+    expert: EvaluationReport,
+    stem: str = "",
 ) -> Table:
-    """One row per lever: reward over seeds, x Expert with its interval, per category, failures."""
+    """One row per lever: reward over seeds, x Expert with its interval, per category, failures.
+    A ``stem`` other than the headline's names the table ``ablation_<stem>``."""
     categories = tuple(expert.categories)
     boot = spec.bootstrap
     reference = episode_matrix([expert], None)
@@ -379,8 +417,8 @@ def ablation_table(
         *(f"{name}: {lever.note}" for name, lever in spec.levers.items() if lever.note),
     )
     return Table(
-        "ablation",
-        f"Lever ablation ({spec.experiment})",
+        f"ablation_{stem}" if stem else "ablation",
+        f"Lever ablation ({spec.experiment}{', ' + stem if stem else ''})",
         header,
         tuple(rows),
         tuple(records),
@@ -388,16 +426,25 @@ def ablation_table(
     )
 
 
-def write_ablation(spec: AblationFile, out: Path) -> Table | None:
-    """Write ``ablation.md`` and ``ablation.csv`` under ``out``; None before any fit finished."""
-    reports = read_reports(spec)
-    first = next((runs[0] for runs in reports.values() if runs), None)
-    if first is None:
-        return None
-    table = ablation_table(spec, reports, expert_report(spec, first))
+def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
+    """Write one table (``.md`` and ``.csv`` under ``out``) per evaluation the fits logged:
+    ``ablation`` for the headline split, ``ablation_<stem>`` for the others (the paper's
+    protocol, the offline stage), then the RTG curves; the headline first, none before any fit
+    finished."""
+    store, runs = finished_runs(spec)
+    if not runs:
+        return []
+    others = evaluation_stems(store, runs[0][1])[1:]
+    tables = []
+    for stem in (None, *others):
+        reports = read_reports(spec, stem)
+        first = next((row[0] for row in reports.values() if row), None)
+        if first is not None:
+            tables.append(ablation_table(spec, reports, expert_report(spec, first), stem or ""))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "ablation.md").write_text(table.markdown())
-    (out / "ablation.csv").write_text(table.csv())
+    for table in tables:
+        (out / f"{table.name}.md").write_text(table.markdown())
+        (out / f"{table.name}.csv").write_text(table.csv())
     curves = read_rtg_curves(spec)
     if curves:
         targets = curve_targets(curves)
@@ -406,4 +453,4 @@ def write_ablation(spec: AblationFile, out: Path) -> Table | None:
         (out / "rtg_curve.md").write_text(rtg.markdown())
         (out / "rtg_curve.csv").write_text(rtg.csv())
         plot_rtg_curves(np.asarray(targets), matrices, out / "rtg_curve.png")
-    return table
+    return tables
