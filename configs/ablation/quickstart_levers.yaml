@@ -2,7 +2,8 @@
 # world: quickstart.yaml (32 px encoders trained end to end, the return sampler) with random shift
 # and colour jitter of the training views, a learned entropy temperature (Zheng et al. 2022), or
 # an exploration return above the evaluation one (quickstart_levers.yaml is the first two
-# together). 3 seeds, the same 1000 test episodes. Regenerate with
+# together); and the fast encoders of scripts/bench_train.py's anchor, whose policy quality the
+# throughput issue asks for. 3 seeds, the same 1000 test episodes. Regenerate with
 #   activeview ablation --config configs/ablation/quickstart_levers.yaml --out reports/ablation_levers
 dataset: data/quickstart
 experiment: ablation-quickstart-levers
@@ -27,3 +28,11 @@ levers:
     overrides:
       online.target_return: 20.0
     note: the online rollouts ask for a return of 20, twice the evaluation's T = 10 (the online DT's exploration return)
+  fast-encoders-bf16:
+    config: configs/experiment/quickstart.yaml
+    overrides:
+      model.init_args.observation.fuse_rgbd: true
+      model.init_args.observation.rgb.stem_stride: 4
+      model.init_args.observation.depth.stem_stride: 4
+      trainer.precision: bf16-mixed
+    note: "the training-speed option of the anchor benchmark (issue: throughput): one RGB-D encoder, stride-4 stem, under bf16-mixed; its policy quality against end-to-end"
