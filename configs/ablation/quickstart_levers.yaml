@@ -1,9 +1,9 @@
-# The end-to-end levers from the online DT and DrQ (issue: the paper's effect) on the quickstart
-# world: quickstart.yaml (32 px encoders trained end to end, the return sampler) with random shift
-# and colour jitter of the training views, a learned entropy temperature (Zheng et al. 2022), or
-# an exploration return above the evaluation one (quickstart_levers.yaml is the first two
-# together); and the fast encoders of scripts/bench_train.py's anchor, whose policy quality the
-# throughput issue asks for. 3 seeds, the same 1000 test episodes. Regenerate with
+# The end-to-end levers from DrQ and the online DT (issue: the paper's effect) on the quickstart
+# world: quickstart.yaml (32 px encoders trained end to end, the return sampler) with random
+# shift and colour jitter of the training views, or a learned entropy temperature (Zheng et al.
+# 2022; quickstart_levers.yaml is the two together); and the anchor's fast encoders
+# (scripts/bench_train.py), whose policy quality the throughput issue asks for. 3 seeds, the same
+# 1000 test episodes. Regenerate with
 #   activeview ablation --config configs/ablation/quickstart_levers.yaml --out reports/ablation_levers
 dataset: data/quickstart
 experiment: ablation-quickstart-levers
@@ -23,11 +23,6 @@ levers:
     overrides:
       model.init_args.target_entropy: 0.973
     note: lambda learnt towards an entropy of 0.5 log 7 nats, offline and online, from 0.1
-  exploration-return:
-    config: configs/experiment/quickstart.yaml
-    overrides:
-      online.target_return: 20.0
-    note: the online rollouts ask for a return of 20, twice the evaluation's T = 10 (the online DT's exploration return)
   fast-encoders-bf16:
     config: configs/experiment/quickstart.yaml
     overrides:
