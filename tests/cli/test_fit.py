@@ -93,6 +93,7 @@ def test_the_run_is_tagged_and_holds_the_resolved_config_as_params(trained, tiny
     assert tags["category"] == "all"
     assert tags["observation"] == "rgb+depth+target+class"
     assert tags["seed"] == "0"
+    assert tags["trainer_precision"] == "32-true"  # tiny.yaml sets none: Lightning's default
     assert len(tags["git_commit"]) == 40
     params = run.params
     assert params["model.init_args.dt.n_layer"] == "1"

@@ -46,6 +46,7 @@ from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.diagnostics import DiagnosticsConfig, RTGSensitivity
 from activeview.training.fit import EvaluationConfig, FitResult, check_heldout_starts, run_fit
 from activeview.training.online import OnlineConfig, OnlineFinetuning
+from activeview.training.precision import native_cpu_bf16, resolve_precision, trains_on_cpu
 from activeview.training.signals import StopOnSignal
 from activeview.utils.errors import ConfigError
 
@@ -87,6 +88,11 @@ class ActiveViewCLI(LightningCLI):
     def instantiate_trainer(self, **kwargs: Any) -> L.Trainer:
         config = self.config_init
         trainer_config = dict(self._get(self.config_init, "trainer", default={}))
+        trainer_config["precision"] = resolve_precision(
+            trainer_config.get("precision"),
+            trains_on_cpu(trainer_config.get("accelerator")),
+            native_cpu_bf16(),
+        )
         if config.online is not None:
             config.online.check_max_epochs(trainer_config.get("max_epochs"))
             config.online.check_module(self.model)
@@ -108,7 +114,8 @@ class ActiveViewCLI(LightningCLI):
                 seed=int(config.seed_everything),
             )
             | dataset_tags(manifest)
-            | process_tags(),
+            | process_tags()
+            | {"trainer_precision": trainer_config["precision"]},
             run_id=resume.get("run_id"),
         )
         # After the store is found reachable, before its run is created (at logger.run_id).
