@@ -52,6 +52,7 @@ from activeview.evaluation.rollout import rollout
 from activeview.models.decision_transformer import DTConfig
 from activeview.models.encoders import ImageEncoderConfig, ObservationConfig
 from activeview.training.datamodule import TrajectoryDataModule
+from activeview.training.precision import native_cpu_bf16, resolve_precision
 from activeview.world.catalog import N_ACTIONS, OBJECT_CLASSES
 
 ANCHOR_BATCH, ANCHOR_CONTEXT, ANCHOR_SIZE = 64, 10, 64
@@ -105,7 +106,8 @@ def bench_device(name: str) -> torch.device:
 def describe(device: torch.device) -> str:
     if device.type == "cuda":
         return f"{device} ({torch.cuda.get_device_name(device)})"
-    return f"cpu ({torch.get_num_threads()} threads)"
+    units = "with" if native_cpu_bf16() else "without (bf16 emulated)"
+    return f"cpu ({torch.get_num_threads()} threads, {units} bf16 units)"
 
 
 def synchronize(device: torch.device) -> None:
@@ -131,7 +133,10 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
         save_config_callback=None,
     )
     model, data, device = cli.model, cli.datamodule, args.device
-    precision = str(cli.config_init.trainer.precision or "32-true")
+    # As `activeview fit` would train it: bf16 falls back to float32 on a CPU without bf16 units.
+    precision = resolve_precision(
+        cli.config_init.trainer.precision, device.type == "cpu", native_cpu_bf16()
+    )
     started = time.perf_counter()
     data.setup("fit")
     print(f"setup (bank + offline buffer): {time.perf_counter() - started:.1f} s")
