@@ -1,6 +1,5 @@
 # Around the best recipe, configs/experiment/default_60_teacher_rtg.yaml (issue: the paper's
-# effect): beyond the paper's budget, twice the online episodes (and so twice the updates) or twice
-# the updates on the same episodes, which tells more data from more gradient steps; and
+# effect): beyond the paper's budget, twice the online episodes (and so twice the updates); and
 # DT-Online-Random, the same recipe after a Random policy's buffer instead of the Expert's (is the
 # Expert's buffer still needed once the Oracle teaches?). The rows of
 # configs/ablation/default_60.yaml compare on the same 1000 test episodes:
@@ -17,11 +16,6 @@ levers:
       online.max_episodes: 8000
       trainer.max_epochs: 175
     note: 8000 online episodes (160 rollouts of 50, one epoch of 50 updates each), twice the paper's; 8750 updates
-  return-following-100-updates-per-rollout:
-    config: configs/experiment/default_60_teacher_rtg.yaml
-    overrides:
-      data.steps_per_epoch: 100
-    note: the paper's 4000 online episodes, 100 updates per epoch instead of 50; 9500 updates
   dt-online-random:
     config: configs/experiment/default_60_teacher_rtg.yaml
     overrides:
