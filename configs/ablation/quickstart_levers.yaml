@@ -1,9 +1,8 @@
 # The end-to-end levers from DrQ and the online DT (issue: the paper's effect) on the quickstart
 # world: quickstart.yaml (32 px encoders trained end to end, the return sampler) with random
 # shift and colour jitter of the training views, or a learned entropy temperature (Zheng et al.
-# 2022; quickstart_levers.yaml is the two together); and the anchor's fast encoders
-# (scripts/bench_train.py), whose policy quality the throughput issue asks for. 3 seeds, the same
-# 1000 test episodes. Regenerate with
+# 2022; quickstart_levers.yaml is the two together). 3 seeds, the same 1000 test episodes.
+# Regenerate with
 #   activeview ablation --config configs/ablation/quickstart_levers.yaml --out reports/ablation_levers
 dataset: data/quickstart
 experiment: ablation-quickstart-levers
@@ -23,11 +22,3 @@ levers:
     overrides:
       model.init_args.target_entropy: 0.973
     note: lambda learnt towards an entropy of 0.5 log 7 nats, offline and online, from 0.1
-  fast-encoders-bf16:
-    config: configs/experiment/quickstart.yaml
-    overrides:
-      model.init_args.observation.fuse_rgbd: true
-      model.init_args.observation.rgb.stem_stride: 4
-      model.init_args.observation.depth.stem_stride: 4
-      trainer.precision: bf16-mixed
-    note: "the training-speed option of the anchor benchmark (issue: throughput): one RGB-D encoder, stride-4 stem, under bf16-mixed; its policy quality against end-to-end"
