@@ -32,6 +32,7 @@ from activeview.models.encoders import ImageEncoderConfig, ObservationConfig
 from activeview.models.q_network import QNetwork, QNetworkConfig
 from activeview.policies.decision_transformer import DecisionTransformerPolicy
 from activeview.policies.markov import MarkovPolicy
+from activeview.study.ablation import load_ablation
 from activeview.training.collect import collect_trajectories
 from activeview.training.windows import gather_batch, gather_transitions
 
@@ -239,6 +240,7 @@ RETURN_FOLLOWING = [
         ("default_teacher", []),
         ("quickstart_teacher", RETURN_FOLLOWING),
         ("default_60_teacher_rtg", []),
+        ("default_60_teacher_rtg_8000", []),
     ],
 )
 def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(
@@ -257,20 +259,22 @@ def test_the_teacher_recipe_passes_a_fast_dev_run_with_its_online_rollout(
     assert fit(args) is None
 
 
-def test_the_best_recipe_is_the_paper_budget_teacher_with_return_following_on_60_plans():
-    def flat(path: str) -> dict:
-        out, stack = {}, [("", yaml.safe_load(Path(path).read_text()))]
-        while stack:
-            prefix, node = stack.pop()
-            for key, value in node.items():
-                if isinstance(value, dict):
-                    stack.append((f"{prefix}{key}.", value))
-                else:
-                    out[f"{prefix}{key}"] = value
-        return out
+def flat_yaml(path: str) -> dict:
+    """A YAML file's leaves by dotted key."""
+    out, stack = {}, [("", yaml.safe_load(Path(path).read_text()))]
+    while stack:
+        prefix, node = stack.pop()
+        for key, value in node.items():
+            if isinstance(value, dict):
+                stack.append((f"{prefix}{key}.", value))
+            else:
+                out[f"{prefix}{key}"] = value
+    return out
 
-    base = flat("configs/experiment/default_teacher.yaml")
-    best = flat("configs/experiment/default_60_teacher_rtg.yaml")
+
+def test_the_best_recipe_is_the_paper_budget_teacher_with_return_following_on_60_plans():
+    base = flat_yaml("configs/experiment/default_teacher.yaml")
+    best = flat_yaml("configs/experiment/default_60_teacher_rtg.yaml")
     changed = {
         key: best.get(key) for key in base.keys() | best.keys() if base.get(key) != best.get(key)
     }
@@ -280,3 +284,16 @@ def test_the_best_recipe_is_the_paper_budget_teacher_with_return_following_on_60
         "data.dataset": "data/default_60",
         "tracking.experiment": "default-60-teacher-rtg",
     }
+
+
+def test_the_long_recipe_is_the_best_recipe_with_twice_the_online_episodes():
+    best = flat_yaml("configs/experiment/default_60_teacher_rtg.yaml")
+    long = flat_yaml("configs/experiment/default_60_teacher_rtg_8000.yaml")
+    changed = {
+        key: long.get(key) for key in best.keys() | long.keys() if best.get(key) != long.get(key)
+    }
+    # The ablation row it was measured as: default_60_rtg.yaml's overrides of the best recipe.
+    row = load_ablation("configs/ablation/default_60_rtg.yaml").levers[
+        "return-following-8000-online-episodes"
+    ]
+    assert changed == {**row.overrides, "tracking.experiment": "default-60-teacher-rtg-8000"}
