@@ -189,22 +189,19 @@ def evaluation_stems(store: Store, run_id: str) -> list[str]:
     return [headline, *(stem for stem in stems if stem != headline)]
 
 
-def read_reports(
-    spec: AblationFile, stem: str | None = None
-) -> dict[str, list[EvaluationReport]]:
-    """Each lever's reports of one evaluation, one per finished seed that logged it: ``stem``
-    None is each fit's headline split, else an artefact stem (``train_heldout``)."""
+def read_reports(spec: AblationFile) -> dict[str, dict[str, list[EvaluationReport]]]:
+    """Every evaluation the finished fits logged, by artefact stem (the first fit's headline
+    first), then by lever: one report per finished seed that logged it. One pass over the
+    store: each run's artefact list is read once."""
     store, runs = finished_runs(spec)
-    client = store.client
-    reports: dict[str, list[EvaluationReport]] = {name: [] for name in spec.levers}
+    by_stem: dict[str, dict[str, list[EvaluationReport]]] = {}
     with environment_variable(PROGRESS_BAR, "false"):
         for lever, run_id in runs:
-            wanted = stem or headline_stem(store, run_id)
-            if wanted not in evaluation_stems(store, run_id):
-                continue
-            path = client.download_artifacts(run_id, f"evaluation/{wanted}.json")
-            reports[lever].append(EvaluationReport.from_json(json.loads(Path(path).read_text())))
-    return reports
+            for stem in evaluation_stems(store, run_id):
+                path = store.client.download_artifacts(run_id, f"evaluation/{stem}.json")
+                report = EvaluationReport.from_json(json.loads(Path(path).read_text()))
+                by_stem.setdefault(stem, {name: [] for name in spec.levers})[lever].append(report)
+    return by_stem
 
 
 RTG_METRIC = "rtg/val_reward_"
@@ -431,16 +428,13 @@ def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     ``ablation`` for the headline split, ``ablation_<stem>`` for the others (the paper's
     protocol, the offline stage), then the RTG curves; the headline first, none before any fit
     finished."""
-    store, runs = finished_runs(spec)
-    if not runs:
-        return []
-    others = evaluation_stems(store, runs[0][1])[1:]
     tables = []
-    for stem in (None, *others):
-        reports = read_reports(spec, stem)
-        first = next((row[0] for row in reports.values() if row), None)
-        if first is not None:
-            tables.append(ablation_table(spec, reports, expert_report(spec, first), stem or ""))
+    for index, (stem, reports) in enumerate(read_reports(spec).items()):
+        first = next(row[0] for row in reports.values() if row)
+        name = "" if index == 0 else stem  # the headline split's table is ``ablation``
+        tables.append(ablation_table(spec, reports, expert_report(spec, first), name))
+    if not tables:
+        return []
     out.mkdir(parents=True, exist_ok=True)
     for table in tables:
         (out / f"{table.name}.md").write_text(table.markdown())
