@@ -1,8 +1,8 @@
 """The training precision a machine runs fast: bf16 autocast only where the CPU has bf16 units.
 
 The cached-feature recipes train under ``bf16-mixed``, which halves a step on a CPU with
-AVX512-BF16 or AMX. A CPU without them (AVX2 only) emulates bf16 and runs the same step about
-10x slower than float32, so there a bf16 precision falls back to ``32-true``, with a warning and
+AVX512-BF16 or AMX. A CPU without them (AVX2 only) emulates bf16 and runs the same step far
+slower than float32, so there a bf16 precision falls back to ``32-true``, with a warning and
 the precision used recorded on the run (``trainer_precision``).
 """
 
@@ -35,7 +35,7 @@ def resolve_precision(precision: object, on_cpu: bool, native_bf16: bool) -> str
     if name.startswith("bf16") and on_cpu and not native_bf16:
         logger.warning(
             "trainer.precision=%s: this CPU has no bf16 units (AVX512-BF16 or AMX), where bf16 "
-            "runs about 10x slower than float32; training in %s instead",
+            "is emulated, far slower than float32; training in %s instead",
             name,
             FALLBACK,
         )
