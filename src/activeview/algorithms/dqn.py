@@ -124,14 +124,13 @@ class DQNModule(MarkovModule):
         conservative = cql_regularizer(q, action, weight) if weight > 0 else td.new_zeros(())
         loss = td + conservative
         self.check_finite(loss=loss)
-        self.log_dict(
+        self.log_step_metrics(
             {
                 "train/loss": loss,
                 "train/td_loss": td,
                 "train/cql": conservative,
                 "train/q_taken": q.gather(1, action[:, None]).mean(),
             },
-            prog_bar=True,
             batch_size=int(action.shape[0]),
         )
         return loss

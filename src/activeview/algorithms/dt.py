@@ -190,20 +190,15 @@ class DecisionTransformerModule(PolicyModule):
                 "trainer.gradient_clip_val, then resume from the last checkpoint"
             )
         accuracy = (log_probs.argmax(dim=-1) == batch["action"][mask]).float().mean()
-        self.log_dict(
-            {
-                "train/loss": loss,
-                "train/cross_entropy": cross_entropy,
-                "train/entropy": entropy,
-                "train/accuracy": accuracy,
-            },
-            prog_bar=True,
-            batch_size=int(mask.shape[0]),
-        )
+        metrics = {
+            "train/loss": loss,
+            "train/cross_entropy": cross_entropy,
+            "train/entropy": entropy,
+            "train/accuracy": accuracy,
+        }
         if self.log_temperature is not None:
-            self.log(
-                "train/entropy_temperature", self.entropy_lambda, batch_size=int(mask.shape[0])
-            )
+            metrics["train/entropy_temperature"] = self.entropy_lambda
+        self.log_step_metrics(metrics, batch_size=int(mask.shape[0]))
         return loss + self.temperature_loss(entropy)
 
     def action_labels(self, batch: dict[str, torch.Tensor], n_actions: int) -> torch.Tensor:

@@ -81,14 +81,13 @@ class ReinforceModule(MarkovModule):
         bonus = entropy(logits).mean()
         loss = policy_loss - hp.entropy_weight * bonus
         self.check_finite(loss=loss)
-        self.log_dict(
+        self.log_step_metrics(
             {
                 "train/loss": loss,
                 "train/policy_loss": policy_loss,
                 "train/entropy": bonus,
                 "train/return": reward.sum(dim=1).mean(),
             },
-            prog_bar=True,
             batch_size=int(action.shape[0]),
         )
         return loss

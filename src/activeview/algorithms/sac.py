@@ -139,7 +139,7 @@ class SACModule(MarkovModule):
         alpha_optimizer.zero_grad()
         self.manual_backward(alpha_loss)
         alpha_optimizer.step()
-        self.log_dict(
+        self.log_step_metrics(
             {
                 "train/critic_loss": critic_loss,
                 "train/td_loss": td,
@@ -148,7 +148,6 @@ class SACModule(MarkovModule):
                 "train/alpha": alpha,
                 "train/entropy": entropy(logits.detach()).mean(),
             },
-            prog_bar=True,
             batch_size=int(action.shape[0]),
         )
 

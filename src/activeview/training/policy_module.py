@@ -11,12 +11,13 @@ its sampler's effective sample size. Checkpoints carry the run record and the on
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import lightning as L
 import numpy as np
 import torch
-from torch import nn
+from torch import Tensor, nn
 
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import BatchedEnv
@@ -94,6 +95,23 @@ class PolicyModule(L.LightningModule):
         """The network to log as an MLflow model and the batch keys its forward reads
         (None: this method has none to export)."""
         return None
+
+    def log_step_metrics(self, metrics: Mapping[str, Tensor], batch_size: int) -> None:
+        """Logs a training step's metrics, skipping the steps whose values no one reads.
+
+        Lightning writes step metrics to the loggers every ``trainer.log_every_n_steps`` steps
+        only, yet each ``self.log`` costs about a millisecond: a tenth of a cached-feature SAC
+        step. Without a progress bar to show them, the other steps' values are dropped unread,
+        so they are not logged at all; the MLflow record is the same.
+        """
+        trainer = self._trainer
+        if (
+            trainer is not None
+            and trainer.progress_bar_callback is None
+            and not trainer._logger_connector.should_update_logs
+        ):
+            return
+        self.log_dict(metrics, prog_bar=True, batch_size=batch_size)
 
     def on_train_batch_start(self, batch: Any, batch_index: int) -> None:
         # Dropout and sampling of each step depend on the step only: a resumed run repeats
