@@ -103,6 +103,11 @@ def bench_device(name: str) -> torch.device:
     return device
 
 
+def emulates_bf16(device: torch.device) -> bool:
+    """Whether bf16 runs emulated on ``device``: a CPU without bf16 units."""
+    return device.type == "cpu" and not native_cpu_bf16()
+
+
 def describe(device: torch.device) -> str:
     if device.type == "cuda":
         return f"{device} ({torch.cuda.get_device_name(device)})"
@@ -387,8 +392,11 @@ def bench_anchor(args: argparse.Namespace) -> int:
         print(f"  {rates(seconds)}")
     reference = np.median(ANCHOR_BATCH / np.array(times[0]))
     ratios = [np.median(ANCHOR_BATCH / np.array(s)) / reference for s in times[1:]]
-    for (label, _), ratio in list(zip(variants, ratios, strict=True))[1:]:
-        print(f"variant {label}: {ratio:.2f}x d3rlpy ({ratio / ratios[0]:.2f}x the defaults)")
+    for (label, variant), ratio in list(zip(variants, ratios, strict=True))[1:]:
+        line = f"variant {label}: {ratio:.2f}x d3rlpy ({ratio / ratios[0]:.2f}x the defaults)"
+        if variant.precision.startswith("bf16") and emulates_bf16(device):
+            line += "; bf16 is emulated here, `activeview fit` would train it in 32-true"
+        print(line)
     print(f"anchor ratio: {ratios[0]:.2f}x")
     return 0
 

@@ -32,3 +32,14 @@ def test_the_training_benchmark_names_its_device_and_refuses_an_absent_gpu(monke
     monkeypatch.setattr(bench.torch.cuda, "is_available", lambda: False)
     with pytest.raises(SystemExit, match="--device cuda: no CUDA device is visible here"):
         bench.bench_device("cuda")
+
+
+@pytest.mark.parametrize("units", [True, False])
+def test_the_anchor_flags_bf16_variants_emulated_on_a_cpu_without_bf16_units(
+    monkeypatch, units: bool
+) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
+    bench = load(script, monkeypatch)
+    monkeypatch.setattr(bench, "native_cpu_bf16", lambda: units)
+    assert bench.emulates_bf16(bench.torch.device("cpu")) is not units
+    assert not bench.emulates_bf16(bench.torch.device("cuda"))
