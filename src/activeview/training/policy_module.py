@@ -105,6 +105,7 @@ class PolicyModule(L.LightningModule):
         so they are not logged at all; the MLflow record is the same.
         """
         trainer = self._trainer
+        # Lightning's own test of a writing step (private; the pinned Lightning 2.6 has it).
         if (
             trainer is not None
             and trainer.progress_bar_callback is None
