@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import fcntl
+import importlib.metadata
 import json
 import os
 import socket
@@ -624,8 +625,28 @@ def log_pytorch_model(
     with tracking_errors(client.tracking_uri), _active_run(client, run_id):
         # Pickled: MLflow's traced "pt2" format takes tensors, not the dict a DT batch is.
         mlflow.pytorch.log_model(
-            network, name=name, signature=signature, serialization_format="pickle"
+            network,
+            name=name,
+            signature=signature,
+            serialization_format="pickle",
+            pip_requirements=model_requirements(),
         )
+
+
+# The pickled network needs activeview's classes and torch, and activeview pins the rest. Naming
+# them spares MLflow's inference, which re-imports the model in a subprocess: 11 s of each fit.
+MODEL_REQUIREMENTS = ("activeview", "torch", "cloudpickle", "mlflow")
+
+
+def model_requirements() -> list[str]:
+    """``name==version`` of each installed :data:`MODEL_REQUIREMENTS` distribution."""
+    pins = []
+    for name in MODEL_REQUIREMENTS:
+        try:
+            pins.append(f"{name}=={importlib.metadata.version(name)}")
+        except importlib.metadata.PackageNotFoundError:
+            continue
+    return pins
 
 
 @contextmanager

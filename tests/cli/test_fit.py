@@ -147,6 +147,19 @@ def test_the_logged_mlflow_model_loads_back_and_acts_like_the_best_checkpoint(tr
         assert torch.equal(network(batch), best.eval()(batch))
 
 
+def test_the_logged_mlflow_model_pins_activeview_and_torch(trained):
+    import importlib.metadata
+
+    import mlflow
+    import mlflow.pyfunc
+
+    mlflow.set_tracking_uri(store(trained.root))
+    requirements = Path(mlflow.pyfunc.get_model_dependencies(f"runs:/{trained.run.run_id}/model"))
+    pins = requirements.read_text().split()
+    for name in ("activeview", "torch"):
+        assert f"{name}=={importlib.metadata.version(name)}" in pins
+
+
 def test_the_run_logs_training_validation_online_and_test_metrics(trained):
     run = trained.run
     expected = {
