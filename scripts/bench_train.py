@@ -8,7 +8,9 @@
 windows and gathering their views) and forward/backward/optimiser under the config's
 ``trainer.precision``, and one online rollout of the configured number of episodes. Prints
 samples (windows and supervised actions) per second and the shares: data loading of a step,
-rollouts of the online stage (one rollout per ``steps_per_epoch`` steps).
+rollouts of the online stage (one rollout per ``steps_per_epoch`` steps). It also prints the
+step's compute rate (FLOP per step over its forward/backward/step time) beside the rate of a
+large float32 matmul on the same device: how close the step comes to what the hardware does.
 
 ``--device cuda`` runs either on the GPU (default ``cpu``): the device is named, batches are
 copied to it inside the data-loading time, and every timed step ends with a synchronisation,
@@ -44,6 +46,7 @@ import lightning as L
 import numpy as np
 import torch
 from lightning.pytorch.plugins.precision import MixedPrecision, Precision
+from torch.utils.flop_counter import FlopCounterMode
 
 from activeview.algorithms.dt import DecisionTransformerModule
 from activeview.cli.fit import ActiveViewCLI
@@ -149,17 +152,21 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
     optimizer = model.configure_optimizers()["optimizer"]
     model.train()
     batches = endless(data.train_dataloader())
+
+    def train(batch: dict, step: int) -> None:
+        with precision_context(precision, device):
+            loss = model.training_step(batch, step)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+
     load, compute = [], []
     for step in range(args.warmup + args.steps):
         t0 = time.perf_counter()
         batch = to_device(next(batches), device)
         synchronize(device)
         t1 = time.perf_counter()
-        with precision_context(precision, device):
-            loss = model.training_step(batch, step)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
+        train(batch, step)
         synchronize(device)
         t2 = time.perf_counter()
         if step >= args.warmup:
@@ -177,6 +184,13 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
         f"({np.mean(load) / step_time:.1%}) + forward/backward/step {np.mean(compute) * 1e3:.0f} ms"
     )
     print(f"throughput: {windows:.1f} windows/s, {actions:.0f} supervised actions/s")
+    flops = step_flops(lambda: train(batch, 0))
+    rate, reference = flops / np.mean(compute), matmul_rate(device)
+    print(
+        f"compute: {flops / 1e9:.2f} GFLOP per step, {rate / 1e9:.0f} GFLOP/s = "
+        f"{rate / reference:.0%} of a {MATMUL_SIZE}^3 float32 matmul here "
+        f"({reference / 1e9:.0f} GFLOP/s)"
+    )
 
     online = cli.config_init.online
     episodes = online.episodes_per_rollout if online is not None else 10
@@ -199,6 +213,30 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
         f"{rollout_time / (epoch + rollout_time):.1%} of the online stage"
     )
     return 0
+
+
+def step_flops(step: Callable[[], None]) -> int:
+    """Floating-point operations of one call of ``step``, forward and backward, as torch's
+    FlopCounterMode counts them (matrix products, convolutions, attention; not elementwise)."""
+    with FlopCounterMode(display=False) as counter:
+        step()
+    return counter.get_total_flops()
+
+
+MATMUL_SIZE = 1024
+
+
+def matmul_rate(device: torch.device, repeats: int = 10) -> float:
+    """FLOP/s of the fastest of ``repeats`` float32 products of two MATMUL_SIZE^2 matrices: the
+    rate this device's dense compute reaches, against which a step's own rate is read."""
+    a, b = (torch.randn(MATMUL_SIZE, MATMUL_SIZE, device=device) for _ in range(2))
+    best = float("inf")
+    for _ in range(repeats + 1):
+        started = time.perf_counter()
+        torch.mm(a, b)
+        synchronize(device)
+        best = min(best, time.perf_counter() - started)
+    return 2 * MATMUL_SIZE**3 / best
 
 
 def endless(loader: Iterable) -> Iterator:

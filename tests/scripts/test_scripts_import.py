@@ -22,8 +22,6 @@ def test_the_script_imports(script: Path, monkeypatch) -> None:
     assert callable(load(script, monkeypatch).main)
 
 
-
-
 def test_the_training_benchmark_names_its_device_and_refuses_an_absent_gpu(monkeypatch) -> None:
     (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
     bench = load(script, monkeypatch)
@@ -43,3 +41,17 @@ def test_the_anchor_flags_bf16_variants_emulated_on_a_cpu_without_bf16_units(
     monkeypatch.setattr(bench, "native_cpu_bf16", lambda: units)
     assert bench.emulates_bf16(bench.torch.device("cpu")) is not units
     assert not bench.emulates_bf16(bench.torch.device("cuda"))
+
+
+def test_the_training_benchmark_counts_a_steps_flops_forward_and_backward(monkeypatch) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
+    bench = load(script, monkeypatch)
+    torch = bench.torch
+    layer, x = torch.nn.Linear(8, 16, bias=False), torch.ones(4, 8)
+
+    def step() -> None:
+        layer(x).sum().backward()
+
+    # 2 * 4 * 8 * 16 for the product, as much again for the weight's gradient (x needs none).
+    assert bench.step_flops(step) == 2 * (2 * 4 * 8 * 16)
+    assert bench.matmul_rate(bench.bench_device("cpu"), repeats=1) > 0
