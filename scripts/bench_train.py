@@ -5,9 +5,10 @@
 
 ``--config`` builds the experiment's model and data module exactly as ``activeview fit`` does
 (no trainer, no MLflow run), then times training steps split into data loading (sampling
-windows and gathering their views) and forward/backward/optimiser under the config's
-``trainer.precision``, and one online rollout of the configured number of episodes. Prints
-samples (windows and supervised actions) per second and the shares: data loading of a step,
+windows, transitions or episodes and gathering their views) and forward/backward/optimiser
+(with the target networks' updates) under the config's ``trainer.precision``, for any trained
+method, and one online rollout of the configured number of episodes. Prints samples per second
+(and supervised actions for windows) and the shares: data loading of a step,
 rollouts of the online stage (one rollout per ``steps_per_epoch`` steps). It also prints the
 step's compute rate (FLOP per step over its forward/backward/step time) beside the rate of a
 large float32 matmul on the same device: how close the step comes to what the hardware does.
@@ -149,17 +150,10 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
     data.setup("fit")
     print(f"setup (bank + offline buffer): {time.perf_counter() - started:.1f} s")
     model.to(device)
-    optimizer = model.configure_optimizers()["optimizer"]
+    model.log_dict = lambda *args, **kwargs: None  # no trainer to log to
+    train = update_step(model, precision, device)
     model.train()
     batches = endless(data.train_dataloader())
-
-    def train(batch: dict, step: int) -> None:
-        with precision_context(precision, device):
-            loss = model.training_step(batch, step)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-
     load, compute = [], []
     for step in range(args.warmup + args.steps):
         t0 = time.perf_counter()
@@ -173,17 +167,19 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
             load.append(t1 - t0)
             compute.append(t2 - t1)
     step_time = float(np.mean(load) + np.mean(compute))
-    windows = data.batch_size / step_time
-    actions = int(batch["mask"].sum()) / step_time
-    print(
-        f"device: {describe(device)}, batch {data.batch_size} windows x K={data.context}, "
-        f"precision {precision}"
-    )
+    samples = data.batch_size / step_time
+    shape = f"{data.batch_size} {data.batch_kind}"
+    if data.batch_kind == "windows":
+        shape += f" x K={data.context}"
+    print(f"device: {describe(device)}, batch {shape}, precision {precision}")
     print(
         f"training step: {step_time * 1e3:.0f} ms = data {np.mean(load) * 1e3:.1f} ms "
         f"({np.mean(load) / step_time:.1%}) + forward/backward/step {np.mean(compute) * 1e3:.0f} ms"
     )
-    print(f"throughput: {windows:.1f} windows/s, {actions:.0f} supervised actions/s")
+    throughput = f"throughput: {samples:.1f} {data.batch_kind}/s"
+    if "mask" in batch:
+        throughput += f", {int(batch['mask'].sum()) / step_time:.0f} supervised actions/s"
+    print(throughput)
     flops = step_flops(lambda: train(batch, 0))
     rate, reference = flops / np.mean(compute), matmul_rate(device)
     print(
@@ -213,6 +209,30 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
         f"{rollout_time / (epoch + rollout_time):.1%} of the online stage"
     )
     return 0
+
+
+def update_step(
+    model: L.LightningModule, precision: str, device: torch.device
+) -> Callable[[dict, int], None]:
+    """One training update as the trainer runs it, target-network updates included: one
+    optimiser over the returned loss, or the module's own optimisers (SAC's manual steps)."""
+    optimizers = model.configure_optimizers()
+    if isinstance(optimizers, dict):
+        optimizers = optimizers["optimizer"]
+    if not model.automatic_optimization:
+        model.optimizers = lambda use_pl_optimizer=True: optimizers
+        model.manual_backward = lambda loss, *args, **kwargs: loss.backward()
+
+    def update(batch: dict, step: int) -> None:
+        with precision_context(precision, device):
+            loss = model.training_step(batch, step)
+        if model.automatic_optimization:
+            optimizers.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizers.step()
+        model.on_train_batch_end(None, batch, step)
+
+    return update
 
 
 def step_flops(step: Callable[[], None]) -> int:

@@ -55,3 +55,31 @@ def test_the_training_benchmark_counts_a_steps_flops_forward_and_backward(monkey
     # 2 * 4 * 8 * 16 for the product, as much again for the weight's gradient (x needs none).
     assert bench.step_flops(step) == 2 * (2 * 4 * 8 * 16)
     assert bench.matmul_rate(bench.bench_device("cpu"), repeats=1) > 0
+
+
+def test_the_training_benchmark_runs_sacs_own_optimisers_and_target_updates(monkeypatch) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
+    bench = load(script, monkeypatch)
+    torch = bench.torch
+    from activeview.algorithms.sac import SACModule
+    from activeview.models import ObservationConfig, TargetEncoderConfig
+    from activeview.models.q_network import QNetworkConfig
+    from activeview.training.windows import NEXT
+
+    target = TargetEncoderConfig(hidden=16, features=16)
+    observation = ObservationConfig(rgb=None, depth=None, target=target)
+    module = SACModule(QNetworkConfig(embed_dim=16, hidden=(16,)), observation, tau=0.5)
+    n = 8
+    views = {"target": torch.rand(n, 9), "target_class": torch.zeros(n, dtype=torch.int64)}
+    views["timestep"] = torch.zeros(n, dtype=torch.int64)
+    batch = views | {NEXT + key: value for key, value in views.items()}
+    batch |= {"action": torch.zeros(n, dtype=torch.int64), "reward": torch.ones(n)}
+    batch["done"] = torch.zeros(n, dtype=torch.bool)
+    networks = (module.model, module.q1, module.q2, module.q1_target, module.q2_target)
+    before = [torch.nn.utils.parameters_to_vector(net.parameters()).clone() for net in networks]
+    alpha = module.log_alpha.item()
+    module.log_dict = lambda *args, **kwargs: None
+    bench.update_step(module, "32-true", bench.bench_device("cpu"))(batch, 0)
+    after = [torch.nn.utils.parameters_to_vector(net.parameters()) for net in networks]
+    assert all(not torch.equal(b, a) for b, a in zip(before, after, strict=True))
+    assert module.log_alpha.item() != alpha and int(module.updates) == 1
