@@ -1,7 +1,9 @@
 # The end-to-end levers from DrQ and the online DT (issue: the paper's effect) on the quickstart
 # world: quickstart.yaml (32 px encoders trained end to end, the return sampler) with random
 # shift and colour jitter of the training views, or a learned entropy temperature (Zheng et al.
-# 2022; quickstart_levers.yaml is the two together). 3 seeds, the same 1000 test episodes.
+# 2022; quickstart_levers.yaml is the two together); and the fast encoders of the throughput
+# benchmark (scripts/bench_train.py --variant fast-encoders: one RGB-D encoder with a stride-4
+# stem): is its speed paid for in policy quality? 3 seeds, the same 1000 test episodes.
 # Regenerate with
 #   activeview ablation --config configs/ablation/quickstart_levers.yaml --out reports/ablation_levers
 dataset: data/quickstart
@@ -22,3 +24,9 @@ levers:
     overrides:
       model.init_args.target_entropy: 0.973
     note: lambda learnt towards an entropy of 0.5 log 7 nats, offline and online, from 0.1
+  fast-encoders:
+    config: configs/experiment/quickstart.yaml
+    overrides:
+      model.init_args.observation.fuse_rgbd: true
+      model.init_args.observation.rgb.stem_stride: 4
+    note: one encoder (rgb's widths) reads the RGB-D stack, its first block a 4x4 patch conv of stride 4 (scripts/bench_train.py's fast-encoders)
