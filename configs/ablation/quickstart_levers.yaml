@@ -3,7 +3,8 @@
 # shift and colour jitter of the training views, or a learned entropy temperature (Zheng et al.
 # 2022; quickstart_levers.yaml is the two together); and the fast encoders of the throughput
 # benchmark (scripts/bench_train.py --variant fast-encoders: one RGB-D encoder with a stride-4
-# stem): is its speed paid for in policy quality? 3 seeds, the same 1000 test episodes.
+# stem): is its speed paid for in policy quality, and does it compose with the augmentation? 3
+# seeds, the same 1000 test episodes.
 # Regenerate with
 #   activeview ablation --config configs/ablation/quickstart_levers.yaml --out reports/ablation_levers
 dataset: data/quickstart
@@ -30,3 +31,10 @@ levers:
       model.init_args.observation.fuse_rgbd: true
       model.init_args.observation.rgb.stem_stride: 4
     note: one encoder (rgb's widths) reads the RGB-D stack, its first block a 4x4 patch conv of stride 4 (scripts/bench_train.py's fast-encoders)
+  fast-encoders-augmentation:
+    config: configs/experiment/quickstart.yaml
+    overrides:
+      model.init_args.observation.fuse_rgbd: true
+      model.init_args.observation.rgb.stem_stride: 4
+      model.init_args.augmentation: {shift: 2, color_jitter: 0.2}
+    note: the fast encoders with the augmentation row's shift and jitter (do the two compose?)
