@@ -12,6 +12,7 @@ from activeview.training.buffer import Trajectories, effective_sample_size
 from activeview.training.diagnostics import (
     DiagnosticsConfig,
     ValidationReference,
+    coverage_metrics,
     sampler_metrics,
 )
 
@@ -19,6 +20,9 @@ DIAGNOSTICS = (
     "data/sampler_ess",
     "data/sampler_ess_fraction",
     "data/failed_draw_share",
+    "data/pose_coverage",
+    "data/distinct_states",
+    "data/state_share",
     "val/x_expert",
     "val/oracle_agreement",
     "val/regret",
@@ -52,6 +56,23 @@ def test_sampler_metrics_weigh_the_failed_trajectories_draws():
     assert metrics["data/failed_draw_share"] == pytest.approx(0.5)
     assert metrics["data/sampler_ess"] == pytest.approx(1 / 0.3)
     assert metrics["data/sampler_ess_fraction"] == pytest.approx(1 / 1.2)
+
+
+def test_coverage_counts_the_distinct_poses_and_states_of_the_buffer(scene_bank):
+    plan = scene_bank.plan_poses(0)
+    a, b, c, d = range(plan.start, plan.start + 4)
+    trajectories = Trajectories(
+        episode=np.zeros(3, np.int64),
+        slot=np.array([0, 0, 1]),
+        pose=np.array([[a, b, c], [a, b, d], [a, a, a]]),
+        action=np.zeros((3, 2), np.int64),
+        reward=np.zeros((3, 2), np.float32),
+    )
+    metrics = coverage_metrics(trajectories, scene_bank)
+    assert metrics["data/pose_coverage"] == pytest.approx(4 / (plan.stop - plan.start))
+    # Acted from: (0, a), (0, b) twice over, and (1, a) twice: 3 states in 6 steps.
+    assert metrics["data/distinct_states"] == 3.0
+    assert metrics["data/state_share"] == pytest.approx(0.5)
 
 
 def test_the_expert_scores_one_and_the_oracle_agrees_with_itself(scene_bank):

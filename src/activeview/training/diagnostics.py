@@ -2,6 +2,8 @@
 
 - The sampler: the effective sample size of the trajectory weights over the buffer each epoch
   draws from, and the share of draws going to failed trajectories (return < 0.5).
+- The buffer's coverage each epoch: how much of its floor plans its trajectories walk through
+  (distinct poses, distinct (target, pose) states), what a teacher can label.
 - Validation (every policy module, see :class:`~activeview.training.policy_module.PolicyModule`):
   the x-Expert ratio on the validation plans and on a fixed draw of training-plan episodes (their
   difference is the generalisation gap), and agreement with the Oracle's actions and regret on
@@ -81,6 +83,26 @@ def sampler_metrics(trajectories: Trajectories, weights: np.ndarray) -> dict[str
         "data/sampler_ess": ess,
         "data/sampler_ess_fraction": ess / len(trajectories),
         "data/failed_draw_share": float(weights[failed].sum()),
+    }
+
+
+def coverage_metrics(trajectories: Trajectories, bank: SceneBank) -> dict[str, float]:
+    """How much of its floor plans the buffer walks through.
+
+    ``data/pose_coverage``: distinct poses the trajectories visit (starts and every step's
+    arrival) over all poses of the plans they start in; ``data/distinct_states``: distinct
+    (target slot, pose) pairs acted from, the states a teacher labels; ``data/state_share``:
+    their share of the buffer's N x T steps (1 = no state seen twice).
+    """
+    poses = np.unique(trajectories.pose)
+    plans = np.unique(bank.pose_plan[trajectories.pose[:, 0]])
+    plan_poses = (bank.pose_offset[plans + 1] - bank.pose_offset[plans]).sum()
+    acted = trajectories.pose[:, :-1]
+    states = np.unique(trajectories.slot[:, None] * bank.n_poses + acted)
+    return {
+        "data/pose_coverage": float(len(poses) / plan_poses),
+        "data/distinct_states": float(len(states)),
+        "data/state_share": float(len(states) / acted.size),
     }
 
 

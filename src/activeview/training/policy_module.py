@@ -29,7 +29,11 @@ from activeview.models.encoders import ObservationConfig
 from activeview.policies.base import Policy
 from activeview.training.buffer import trajectory_weights
 from activeview.training.checkpoints import write_meta
-from activeview.training.diagnostics import ValidationReference, sampler_metrics
+from activeview.training.diagnostics import (
+    ValidationReference,
+    coverage_metrics,
+    sampler_metrics,
+)
 from activeview.utils.errors import UserError
 
 
@@ -130,6 +134,7 @@ class PolicyModule(L.LightningModule):
             datamodule.return_temperature,
         )
         self.log_dict(sampler_metrics(trajectories, weights))
+        self.log_dict(coverage_metrics(trajectories, datamodule.bank))
 
     def on_validation_epoch_start(self) -> None:
         self._val_rollouts = []
