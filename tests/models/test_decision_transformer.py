@@ -24,9 +24,19 @@ OBSERVATION = ObservationConfig(
 OBS_KEYS = ("rgb", "depth", "target", "target_class")
 
 
-def tiny_model(n_layer: int = 2, observation: ObservationConfig = OBSERVATION):
+def tiny_model(
+    n_layer: int = 2, observation: ObservationConfig = OBSERVATION, action_tokens: bool = True
+):
     torch.manual_seed(0)
-    config = DTConfig(context=K, horizon=T, n_layer=n_layer, n_head=2, n_embd=32, dropout=0.1)
+    config = DTConfig(
+        context=K,
+        horizon=T,
+        n_layer=n_layer,
+        n_head=2,
+        n_embd=32,
+        dropout=0.1,
+        action_tokens=action_tokens,
+    )
     return DecisionTransformer(config, observation).eval()
 
 
@@ -120,6 +130,14 @@ def test_later_steps_do_not_change_earlier_logits(key: str) -> None:
         assert not torch.allclose(after[:, step + 1 :], before[:, step + 1 :])
     else:
         assert not torch.allclose(after[:, step], before[:, step])
+
+
+def test_without_action_tokens_the_context_actions_change_nothing() -> None:
+    model = tiny_model(action_tokens=False)
+    batch = windows()
+    other = windows(seed=1)["action"]
+    torch.testing.assert_close(model(dict(batch, action=other)), model(batch))
+    assert not torch.allclose(model(changed(batch, "rtg", 1)), model(batch))
 
 
 def test_left_padding_is_ignored() -> None:

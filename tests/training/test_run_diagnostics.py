@@ -75,6 +75,26 @@ def test_coverage_counts_the_distinct_poses_and_states_of_the_buffer(scene_bank)
     assert metrics["data/state_share"] == pytest.approx(0.5)
 
 
+def test_start_distance_is_the_mean_distance_acted_from_the_start(scene_bank):
+    plan = scene_bank.plan_poses(0)
+    a = plan.start
+    xy = scene_bank.pose_xy[plan]
+    far = plan.start + int(np.linalg.norm(xy - xy[0], axis=1).argmax())
+    trajectories = Trajectories(
+        episode=np.zeros(2, np.int64),
+        slot=np.zeros(2, np.int64),
+        pose=np.array([[a, far, far], [a, a, far]]),
+        action=np.zeros((2, 2), np.int64),
+        reward=np.zeros((2, 2), np.float32),
+    )
+    step = float(np.linalg.norm(scene_bank.pose_xy[far] - scene_bank.pose_xy[a]))
+    assert step > 0
+    # Acted from: a, far (first trajectory), a, a (second); the last arrivals are not acted from.
+    assert coverage_metrics(trajectories, scene_bank)["data/start_distance"] == pytest.approx(
+        step / 4
+    )
+
+
 def test_the_expert_scores_one_and_the_oracle_agrees_with_itself(scene_bank):
     val = np.arange(0, len(scene_bank.episodes), 4)
     train_pool = np.arange(1, len(scene_bank.episodes), 4)

@@ -22,7 +22,13 @@ STEP_KEYS = ("rtg", "timestep", "action")
 
 @dataclass(frozen=True)
 class DTConfig:
-    """Transformer sizes. ``context`` K steps per window, ``horizon`` T steps per episode."""
+    """Transformer sizes. ``context`` K steps per window, ``horizon`` T steps per episode.
+
+    ``action_tokens``: False keeps the action tokens' places but empties them (their timestep
+    embedding only), so the policy cannot read the actions in its context (beyond the paper:
+    trained on a teacher's labels, the behaviour's actions in the context are inputs that the
+    student's own rollouts never reproduce).
+    """
 
     context: int = 10
     horizon: int = 10
@@ -30,6 +36,7 @@ class DTConfig:
     n_head: int = 4
     n_embd: int = 128
     dropout: float = 0.1
+    action_tokens: bool = True
 
     def __post_init__(self) -> None:
         for name in ("context", "horizon", "n_layer", "n_head", "n_embd"):
@@ -176,13 +183,13 @@ class DecisionTransformer(nn.Module):
                 f"got {tuple(mask.shape)} {mask.dtype}"
             )
         obs = batch["observation"] if encoded else self._encode_observations(batch, mask)
+        actions = (
+            self.embed_action(batch["action"])
+            if self.config.action_tokens
+            else torch.zeros_like(obs)
+        )
         tokens = torch.stack(
-            (
-                self.embed_rtg(rtg.float()[..., None] / self.config.horizon),
-                obs,
-                self.embed_action(batch["action"]),
-            ),
-            dim=2,
+            (self.embed_rtg(rtg.float()[..., None] / self.config.horizon), obs, actions), dim=2
         )
         tokens = tokens + self.embed_timestep(batch["timestep"])[:, :, None]
         x = tokens.reshape(n_batch, TOKENS_PER_STEP * steps, self.config.n_embd)

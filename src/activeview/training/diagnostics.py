@@ -3,7 +3,8 @@
 - The sampler: the effective sample size of the trajectory weights over the buffer each epoch
   draws from, and the share of draws going to failed trajectories (return < 0.5).
 - The buffer's coverage each epoch: how much of its floor plans its trajectories walk through
-  (distinct poses, distinct (target, pose) states), what a teacher can label.
+  (distinct poses, distinct (target, pose) states), what a teacher can label, and how far from
+  their starts.
 - Validation (every policy module, see :class:`~activeview.training.policy_module.PolicyModule`):
   the x-Expert ratio on the validation plans and on a fixed draw of training-plan episodes (their
   difference is the generalisation gap), and agreement with the Oracle's actions and regret on
@@ -92,17 +93,21 @@ def coverage_metrics(trajectories: Trajectories, bank: SceneBank) -> dict[str, f
     ``data/pose_coverage``: distinct poses the trajectories visit (starts and every step's
     arrival) over all poses of the plans they start in; ``data/distinct_states``: distinct
     (target slot, pose) pairs acted from, the states a teacher labels; ``data/state_share``:
-    their share of the buffer's N x T steps (1 = no state seen twice).
+    their share of the buffer's N x T steps (1 = no state seen twice);
+    ``data/start_distance``: the mean distance in metres of the poses acted from to their
+    trajectory's start (where the labelled states lie: every episode begins at a start).
     """
     poses = np.unique(trajectories.pose)
     plans = np.unique(bank.pose_plan[trajectories.pose[:, 0]])
     plan_poses = (bank.pose_offset[plans + 1] - bank.pose_offset[plans]).sum()
     acted = trajectories.pose[:, :-1]
     states = np.unique(trajectories.slot[:, None] * bank.n_poses + acted)
+    offset = bank.pose_xy[acted] - bank.pose_xy[trajectories.pose[:, :1]]
     return {
         "data/pose_coverage": float(len(poses) / plan_poses),
         "data/distinct_states": float(len(states)),
         "data/state_share": float(len(states) / acted.size),
+        "data/start_distance": float(np.linalg.norm(offset, axis=-1).mean()),
     }
 
 

@@ -1,0 +1,49 @@
+# Why is the best recipe's offline stage so weak on the Expert's buffer? (issue: the paper's effect.)
+# Trained offline on the teacher's labels, the same 750 updates reach 0.59x the Expert from the
+# Expert's 2000 trajectories and 1.22x from a Random policy's (configs/ablation/default_60_rtg.yaml's
+# ablation_test_offline.md), although the Random buffer acts from only a quarter more distinct
+# states. One reading: each window's context holds the behaviour's own actions, which the labels
+# (the Oracle's) do not follow and the student's rollouts never reproduce; a Random context
+# carries nothing a student could come to rely on. These rows take the actions out of the context
+# (model.dt.action_tokens: false) on both buffers, offline only (the offline stage of
+# default_60_teacher_rtg.yaml: 15 epochs of 50 updates), the same 1000 test episodes as the other
+# default_60 ablations. The buffers' data/start_distance tells the other reading apart (where the
+# labelled states lie).
+#   activeview ablation --config configs/ablation/default_60_offline_context.yaml --out reports/default_60_offline_context
+dataset: data/default_60
+experiment: default-60-offline-context
+workers: 2
+seeds: [0, 1, 2]
+levers:
+  expert-buffer:
+    config: configs/experiment/default_60_teacher_rtg.yaml
+    overrides:
+      model.init_args.method: dt-offline
+      online: null
+      trainer.max_epochs: 15
+    note: the best recipe's offline stage (DT-Offline with the return-following teacher's labels on the Expert's states)
+  expert-buffer-no-actions:
+    config: configs/experiment/default_60_teacher_rtg.yaml
+    overrides:
+      model.init_args.method: dt-offline
+      model.init_args.dt.action_tokens: false
+      online: null
+      trainer.max_epochs: 15
+    note: the same without the context's actions
+  random-buffer:
+    config: configs/experiment/default_60_teacher_rtg.yaml
+    overrides:
+      model.init_args.method: dt-offline
+      data.behaviour: random
+      online: null
+      trainer.max_epochs: 15
+    note: the offline stage of DT-Online-Random with the teacher (2000 Random-policy trajectories)
+  random-buffer-no-actions:
+    config: configs/experiment/default_60_teacher_rtg.yaml
+    overrides:
+      model.init_args.method: dt-offline
+      model.init_args.dt.action_tokens: false
+      data.behaviour: random
+      online: null
+      trainer.max_epochs: 15
+    note: the same without the context's actions
