@@ -27,7 +27,11 @@ repeats. Each ``--variant`` adds an activeview contestant with its own settings:
 trainer.precision), ``observation`` (ObservationConfig fields; ``rgb``/``depth`` dicts of
 ImageEncoderConfig fields), ``channels_last``, ``compile`` and ``threads`` (``--threads`` sets
 every contestant's). The last line is
-``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the defaults. d3rlpy
+``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the defaults. Each
+contestant's floating-point operations per update are counted as ``--config`` counts them; a
+variant's line gives beside its ratio the one its work would allow at d3rlpy's own GFLOP/s
+(fewer operations, or the same ones done faster?). The ``no-images`` variant, without image
+encoders, bounds what any end-to-end encoder can reach. d3rlpy
 lives outside the project's environment (it pins another gymnasium): ``make bench`` installs
 it into build/d3rlpy, which ``--d3rlpy-path`` puts on sys.path here only.
 """
@@ -286,6 +290,9 @@ NAMED_VARIANTS = {
         "precision": "bf16-mixed",
         "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER},
     },
+    # No image encoder at all: the transformer, the target's box and the optimiser, which every
+    # end-to-end encoder adds to, so its ratio bounds theirs.
+    "no-images": {"observation": {"rgb": None, "depth": None}},
 }
 
 
@@ -436,22 +443,32 @@ def bench_anchor(args: argparse.Namespace) -> int:
                 times[index].append(time.perf_counter() - started)
             else:
                 warmup[index] += time.perf_counter() - started
+    flops = []
+    for contestant in contestants:
+        torch.set_num_threads(contestant.threads or default_threads)
+        flops.append(step_flops(contestant.step))
     torch.set_num_threads(default_threads)
     print(
         f"anchor: batch {ANCHOR_BATCH} x context {ANCHOR_CONTEXT}, {ANCHOR_SIZE} px, "
         f"{args.repeats} interleaved repeats, {default_threads} threads, device "
         f"{describe(device)}"
     )
-    for contestant, seconds, warm in zip(contestants, times, warmup, strict=True):
+    for contestant, seconds, warm, work in zip(contestants, times, warmup, flops, strict=True):
         print(
             f"{contestant.name}: {contestant.parameters / 1e6:.2f} M parameters, "
             f"{args.warmup} warm-up steps {warm:.1f} s"
         )
         print(f"  {rates(seconds)}")
+        print(f"  {work / 1e9:.2f} GFLOP per update, {work / np.median(seconds) / 1e9:.0f} GFLOP/s")
     reference = np.median(ANCHOR_BATCH / np.array(times[0]))
     ratios = [np.median(ANCHOR_BATCH / np.array(s)) / reference for s in times[1:]]
-    for (label, variant), ratio in list(zip(variants, ratios, strict=True))[1:]:
-        line = f"variant {label}: {ratio:.2f}x d3rlpy ({ratio / ratios[0]:.2f}x the defaults)"
+    # What each contestant would reach at d3rlpy's own compute rate: the ratio its work allows.
+    work_ratios = [flops[0] / work for work in flops[1:]]
+    for (label, variant), ratio, work_ratio in zip(variants, ratios, work_ratios, strict=True):
+        line = f"variant {label}: {ratio:.2f}x d3rlpy"
+        if label != variants[0][0]:
+            line += f" ({ratio / ratios[0]:.2f}x the defaults)"
+        line += f"; {work_ratio:.2f}x at d3rlpy's GFLOP/s"
         if variant.precision.startswith("bf16") and emulates_bf16(device):
             line += "; bf16 is emulated here, `activeview fit` would train it in 32-true"
         print(line)

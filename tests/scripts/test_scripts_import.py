@@ -83,3 +83,14 @@ def test_the_training_benchmark_runs_sacs_own_optimisers_and_target_updates(monk
     after = [torch.nn.utils.parameters_to_vector(net.parameters()) for net in networks]
     assert all(not torch.equal(b, a) for b, a in zip(before, after, strict=True))
     assert module.log_alpha.item() != alpha and int(module.updates) == 1
+
+
+def test_every_named_anchor_variant_parses_and_no_images_has_no_image_encoder(monkeypatch) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
+    bench = load(script, monkeypatch)
+    variants = dict(bench.parse_variant(name) for name in bench.NAMED_VARIANTS)
+    assert variants["fast-encoders"].observation.fuse_rgbd
+    bare = variants["no-images"].observation
+    assert bare.rgb is None and bare.depth is None and bare.target is not None
+    with pytest.raises(SystemExit, match="--variant absent: use LABEL=JSON"):
+        bench.parse_variant("absent")
