@@ -25,8 +25,8 @@ Nature CNN (``PixelEncoderFactory(feature_size=128)``), activeview RGB 3x64x64 p
 repeats. Each ``--variant`` adds an activeview contestant with its own settings: a name of
 ``NAMED_VARIANTS`` or LABEL=JSON, a JSON object of ``precision`` (Lightning's
 trainer.precision), ``observation`` (ObservationConfig fields; ``rgb``/``depth`` dicts of
-ImageEncoderConfig fields), ``channels_last``, ``compile`` and ``threads`` (``--threads`` sets
-every contestant's). The last line is
+ImageEncoderConfig fields), ``channels_last``, ``compile``, ``threads`` (``--threads`` sets
+every contestant's) and ``dropout`` (the transformer's, 0.1 as d3rlpy's). The last line is
 ``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the defaults. Each
 contestant's floating-point operations per update are counted as ``--config`` counts them; a
 variant's line gives beside its ratio the one its work would allow at d3rlpy's own GFLOP/s
@@ -278,6 +278,7 @@ class Variant:
     channels_last: bool = False
     compile: bool = False
     threads: int | None = None
+    dropout: float = DTConfig.dropout
 
 
 FAST_ENCODER = {"stem_stride": 4, "channels": [16, 32, 64]}
@@ -380,7 +381,14 @@ def activeview_contestant(
 ) -> Contestant:
     """activeview's DT at the anchor shape: a training step as the trainer runs it."""
     torch.manual_seed(seed)
-    dt = DTConfig(context=ANCHOR_CONTEXT, horizon=ANCHOR_CONTEXT, n_layer=3, n_head=4, n_embd=128)
+    dt = DTConfig(
+        context=ANCHOR_CONTEXT,
+        horizon=ANCHOR_CONTEXT,
+        n_layer=3,
+        n_head=4,
+        n_embd=128,
+        dropout=variant.dropout,
+    )
     module = DecisionTransformerModule(dt=dt, observation=variant.observation)
     module.log_dict = lambda *args, **kwargs: None  # no trainer to log to
     parameters = sum(p.numel() for p in module.parameters())
