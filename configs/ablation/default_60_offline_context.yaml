@@ -7,8 +7,12 @@
 # carries nothing a student could come to rely on. These rows take the actions out of the context
 # (model.dt.action_tokens: false) on both buffers, offline only (the offline stage of
 # default_60_teacher_rtg.yaml: 15 epochs of 50 updates), the same 1000 test episodes as the other
-# default_60 ablations. The buffers' data/start_distance tells the other reading apart (where the
-# labelled states lie).
+# default_60 ablations. The other reading is where the labelled states lie: the buffers'
+# data/start_distance, and a last row whose Expert takes random actions (data.behaviour_noise), so
+# that its states spread off the Expert's paths (as DART's noise does for imitation).
+# Measured (3 seeds, test plans, best validation checkpoint; README): the Expert's buffer 0.84x with
+# the actions and 0.85x without; the noisy Expert's 0.96x; the Random policy's 1.22x with, 1.14x
+# without. Not the actions: the buffers rank by where their states lie.
 #   activeview ablation --config configs/ablation/default_60_offline_context.yaml --out reports/default_60_offline_context
 dataset: data/default_60
 experiment: default-60-offline-context
@@ -47,3 +51,11 @@ levers:
       online: null
       trainer.max_epochs: 15
     note: the same without the context's actions
+  noisy-expert-buffer:
+    config: configs/experiment/default_60_teacher_rtg.yaml
+    overrides:
+      model.init_args.method: dt-offline
+      data.behaviour_noise: 0.5
+      online: null
+      trainer.max_epochs: 15
+    note: the Expert with random actions (each episode's epsilon uniform in [0, 0.5]), so its states spread off the Expert's paths while its direction stays
