@@ -9,10 +9,12 @@
 # default_60_teacher_rtg.yaml: 15 epochs of 50 updates), the same 1000 test episodes as the other
 # default_60 ablations. The other reading is where the labelled states lie: the buffers'
 # data/start_distance, and a last row whose Expert takes random actions (data.behaviour_noise), so
-# that its states spread off the Expert's paths (as DART's noise does for imitation).
+# that its states spread off the Expert's paths (as DART's noise does for imitation), and the
+# Oracle's own paths (many states, far from the starts).
 # Measured (3 seeds, test plans, best validation checkpoint; README): the Expert's buffer 0.84x with
-# the actions and 0.85x without; the noisy Expert's 0.96x; the Random policy's 1.22x with, 1.14x
-# without. Not the actions: the buffers rank by where their states lie.
+# the actions and 0.85x without; the noisy Expert's 0.96x; the Oracle's 0.83x; the Random policy's
+# 1.22x with, 1.14x without. Not the actions: the buffers rank by how near their states lie to the
+# starts (data/start_distance), not by how many there are.
 #   activeview ablation --config configs/ablation/default_60_offline_context.yaml --out reports/default_60_offline_context
 dataset: data/default_60
 experiment: default-60-offline-context
@@ -59,3 +61,11 @@ levers:
       online: null
       trainer.max_epochs: 15
     note: the Expert with random actions (each episode's epsilon uniform in [0, 0.5]), so its states spread off the Expert's paths while its direction stays
+  oracle-buffer:
+    config: configs/experiment/default_60_teacher_rtg.yaml
+    overrides:
+      model.init_args.method: dt-offline
+      data.behaviour: oracle
+      online: null
+      trainer.max_epochs: 15
+    note: the Oracle's own trajectories, the paths a student of its labels would take (far from the starts, narrow)
