@@ -169,9 +169,16 @@ def flat(network: QNetwork) -> torch.Tensor:
     return torch.nn.utils.parameters_to_vector(network.parameters()).detach().clone()
 
 
+@pytest.mark.parametrize("shared_encoder", [False, True])
 @pytest.mark.parametrize("every", [1, 2])
-def test_targets_move_by_polyak_averaging_every_n_updates(every):
-    module = SACModule(TINY_NETWORK, TINY_OBSERVATION, tau=0.25, target_update_every=every)
+def test_targets_move_by_polyak_averaging_every_n_updates(every, shared_encoder):
+    module = SACModule(
+        TINY_NETWORK,
+        TINY_OBSERVATION,
+        tau=0.25,
+        target_update_every=every,
+        shared_encoder=shared_encoder,
+    )
     pairs = module.target_pairs()
     assert all(torch.equal(flat(target), flat(online)) for target, online in pairs)
     assert not any(p.requires_grad for target, _ in pairs for p in target.parameters())
@@ -187,6 +194,49 @@ def test_targets_move_by_polyak_averaging_every_n_updates(every):
             expected = moved if update % every == 0 else prior
             assert torch.allclose(flat(target), expected, atol=1e-6)
     assert int(module.updates) == 2
+
+
+def manual_optimisation(module: SACModule) -> list[torch.optim.Optimizer]:
+    """What Lightning's manual optimisation gives a module outside a trainer."""
+    optimizers = module.configure_optimizers()
+    module.optimizers = lambda use_pl_optimizer=True: optimizers
+    module.manual_backward = lambda loss, *args, **kwargs: loss.backward()
+    module.log_step_metrics = lambda *args, **kwargs: None
+    return optimizers
+
+
+def ids(parameters) -> list[int]:
+    return [id(p) for p in parameters]
+
+
+@pytest.mark.parametrize(("shared_encoder", "passes"), [(False, 6), (True, 3)])
+def test_a_shared_encoder_encodes_once_and_learns_from_the_critics_only(
+    scene_bank, trajectories, shared_encoder, passes
+):
+    batch = gather_transitions(
+        scene_bank, trajectories, np.arange(8), np.arange(8) % T, KEYS, max_depth=10.0
+    )
+    torch.manual_seed(0)
+    module = SACModule(TINY_NETWORK, TINY_OBSERVATION, shared_encoder=shared_encoder)
+    networks = (module.model, module.q1, module.q2, module.q1_target, module.q2_target)
+    encoders = list({id(n.observation): n.observation for n in networks}.values())
+    assert len(encoders) == (2 if shared_encoder else 5)
+    actor, critics, _ = manual_optimisation(module)
+    actor_params = ids(p for group in actor.param_groups for p in group["params"])
+    critic_params = ids(p for group in critics.param_groups for p in group["params"])
+    assert len(critic_params) == len(set(critic_params))
+    assert set(ids(module.q1.observation.parameters())) <= set(critic_params)
+    actor_encoder = set(ids(module.model.observation.parameters()))
+    assert bool(actor_encoder & set(actor_params)) is not shared_encoder
+    forward, backward = [], []
+    for network in encoders:
+        network.register_forward_hook(lambda *args: forward.append(1))
+        network.register_full_backward_hook(lambda *args: backward.append(1))
+    before = flat(module.q1.observation)
+    module.training_step(batch, 0)
+    assert len(forward) == passes
+    assert len(backward) == passes // 2  # critics and actor, or the critics' loss only
+    assert not torch.equal(flat(module.q1.observation), before)
 
 
 def test_dqn_explores_epsilon_greedily_only_when_asked():
@@ -306,10 +356,8 @@ def store_uri(root: Path) -> str:
     return resolve_tracking_uri(TrackingConfig(root=str(root)))[0]
 
 
-@pytest.mark.parametrize("name", MATCHING_DT)
-def test_every_baseline_config_trains_validates_and_evaluates(
-    name, tiny_dataset, tracking_root, tmp_path
-):
+def tiny_fit_args(name: str, dataset: Path, tracking_root: Path, tmp_path: Path) -> list[str]:
+    """`activeview fit` arguments of a baseline's config at the tiny sizes and budget."""
     config = load_config(name)
     overrides = dict(TINY_OVERRIDES)
     if config["online"] is None:
@@ -322,8 +370,15 @@ def test_every_baseline_config_trains_validates_and_evaluates(
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump(overrides))
     args = ["--config", str(EXPERIMENTS / f"{name}.yaml"), "--config", str(path)]
-    args += ["--data.dataset", str(tiny_dataset), "--tracking.root", str(tracking_root)]
-    report = fit(args).report
+    return args + ["--data.dataset", str(dataset), "--tracking.root", str(tracking_root)]
+
+
+@pytest.mark.parametrize("name", MATCHING_DT)
+def test_every_baseline_config_trains_validates_and_evaluates(
+    name, tiny_dataset, tracking_root, tmp_path
+):
+    config = load_config(name)
+    report = fit(tiny_fit_args(name, tiny_dataset, tracking_root, tmp_path)).report
     assert report.policy == name.replace("_", "-")
     assert 0.0 <= report.overall.reward_mean <= T
     (run,) = find_runs(store_uri(tracking_root), config["tracking"]["experiment"])
@@ -342,3 +397,14 @@ def test_every_baseline_config_trains_validates_and_evaluates(
     assert module.context == 1 and module.horizon == T
     assert module.batch_kind == ("episodes" if name == "reinforce" else "transitions")
     assert isinstance(module.policy(), MarkovPolicy)
+
+
+def test_a_shared_encoder_checkpoint_loads_shared(tiny_dataset, tmp_path):
+    args = tiny_fit_args("cql_sac_online", tiny_dataset, tmp_path / "mlruns", tmp_path)
+    outcome = fit([*args, "--model.init_args.shared_encoder", "true"])
+    (run,) = find_runs(store_uri(tmp_path / "mlruns"), "cql-sac-online")
+    checkpoint = tmp_path / "mlruns" / "checkpoints" / run.run_id / outcome.report.checkpoint
+    module = load_module(checkpoint, read_manifest(tiny_dataset)["world_hash"])
+    assert module.hparams.shared_encoder and run.params["model.init_args.shared_encoder"] == "True"
+    assert module.model.observation is module.q1.observation is module.q2.observation
+    assert module.q1_target.observation is module.q2_target.observation

@@ -12,7 +12,7 @@ import copy
 from collections.abc import Mapping
 
 import torch
-from torch import Tensor
+from torch import Tensor, nn
 
 from activeview.algorithms.functional import soft_update
 from activeview.models.encoders import ObservationConfig
@@ -57,7 +57,7 @@ class MarkovModule(PolicyModule):
         """Greedy at 0, else samples ``softmax(model outputs / temperature)``."""
         return MarkovPolicy(self.model, temperature=temperature)
 
-    def target_pairs(self) -> list[tuple[QNetwork, QNetwork]]:
+    def target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return []
 
     def on_train_batch_end(self, outputs, batch, batch_index: int) -> None:
@@ -107,6 +107,3 @@ def check_non_negative(**values: float | None) -> None:
     for name, value in values.items():
         if value is not None and not value >= 0:
             raise ValueError(f"model.{name} must be >= 0, got {value}")
-
-
-

@@ -52,6 +52,11 @@ class SACModule(MarkovModule):
             and the policy stays close to random with only seven actions.
         cql_alpha: weight of the CQL(H) regulariser on each critic, 0 = plain SAC (CQL: 1).
         online_cql_alpha: its weight in the online stage; null = ``cql_alpha``.
+        shared_encoder: one observation encoder for the actor and both critics, trained by the
+            critics' loss only (the actor's gradient stops at its token), and one target
+            encoder for both target critics, as in SAC-AE (Yarats et al. 2021) and DrQ. Beyond
+            the paper, which states no SAC architecture: an update encodes each observation
+            once instead of three times. Default false: a network each.
         method: the method's name in reports and run tags.
         seed: seeds validation and the per-epoch torch seed, so a resumed run is identical.
     """
@@ -70,6 +75,7 @@ class SACModule(MarkovModule):
         target_entropy_scale: float = 0.89,
         cql_alpha: float = 0.0,
         online_cql_alpha: float | None = None,
+        shared_encoder: bool = False,
         method: str = "sac",
         seed: int = 0,
     ) -> None:
@@ -87,7 +93,11 @@ class SACModule(MarkovModule):
         self.automatic_optimization = False
         self.model = self.make_network()  # the actor: its outputs are logits
         self.q1, self.q2 = self.make_network(), self.make_network()
+        if shared_encoder:
+            self.q2.observation = self.model.observation = self.q1.observation
         self.q1_target, self.q2_target = target_network(self.q1), target_network(self.q2)
+        if shared_encoder:
+            self.q2_target.observation = self.q1_target.observation
         self.log_alpha = nn.Parameter(torch.tensor(math.log(initial_alpha)))
         self.target_entropy = default_target_entropy(self.model.n_actions, target_entropy_scale)
 
@@ -96,8 +106,16 @@ class SACModule(MarkovModule):
         online = self.hparams.online_cql_alpha
         return online if self.online and online is not None else self.hparams.cql_alpha
 
-    def target_pairs(self):
-        return [(self.q1_target, self.q1), (self.q2_target, self.q2)]
+    def target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
+        # One pair of both critics: a shared encoder's parameters appear (and move) once.
+        targets, critics = (self.q1_target, self.q2_target), (self.q1, self.q2)
+        return [(nn.ModuleList(targets), nn.ModuleList(critics))]
+
+    def critic_tokens(self, obs: dict[str, Tensor], target: bool = False) -> tuple[Tensor, Tensor]:
+        """Both critics' (or target critics') tokens of ``obs``; one pass if they share it."""
+        first, second = (self.q1_target, self.q2_target) if target else (self.q1, self.q2)
+        token = first.encode(obs)
+        return token, token if self.hparams.shared_encoder else second.encode(obs)
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_index: int) -> None:
         actor_optimizer, critic_optimizer, alpha_optimizer = self.optimizers()
@@ -105,16 +123,18 @@ class SACModule(MarkovModule):
         action = batch["action"]
         alpha = self.log_alpha.exp().detach()
         with torch.no_grad():
+            next_token1, next_token2 = self.critic_tokens(next_obs, target=True)
             target = discrete_sac_critic_target(
                 batch["reward"],
                 batch["done"],
                 self.model(next_obs),
-                self.q1_target(next_obs),
-                self.q2_target(next_obs),
+                self.q1_target.decide(next_token1, next_obs),
+                self.q2_target.decide(next_token2, next_obs),
                 alpha,
                 self.hparams.gamma,
             )
-        q1, q2 = self.q1(obs), self.q2(obs)
+        token1, token2 = self.critic_tokens(obs)
+        q1, q2 = self.q1.decide(token1, obs), self.q2.decide(token2, obs)
         td = td_loss(q1, action, target, "mse") + td_loss(q2, action, target, "mse")
         weight = self.cql_weight
         conservative = td.new_zeros(())
@@ -127,8 +147,11 @@ class SACModule(MarkovModule):
         critic_optimizer.step()
 
         # The critics' values before their update weigh the actor: one step of lag, two
-        # forward passes fewer.
-        logits = self.model(obs)
+        # forward passes fewer. A shared encoder's tokens are the critics', before the update.
+        if self.hparams.shared_encoder:
+            logits = self.model.decide(token1.detach(), obs)
+        else:
+            logits = self.model(obs)
         actor_loss = discrete_sac_actor_loss(logits, q1.detach(), q2.detach(), alpha)
         self.check_finite(actor_loss=actor_loss)
         actor_optimizer.zero_grad()
@@ -153,9 +176,11 @@ class SACModule(MarkovModule):
 
     def configure_optimizers(self) -> list[torch.optim.Optimizer]:
         hp = self.hparams
-        critics = [*self.q1.parameters(), *self.q2.parameters()]
+        critics = nn.ModuleList([self.q1, self.q2]).parameters()  # a shared encoder once
+        encoder = {id(p) for p in self.q1.observation.parameters()} if hp.shared_encoder else set()
+        actor = [p for p in self.model.parameters() if id(p) not in encoder]
         return [
-            torch.optim.Adam(self.model.parameters(), lr=hp.actor_learning_rate, fused=True),
+            torch.optim.Adam(actor, lr=hp.actor_learning_rate, fused=True),
             torch.optim.Adam(critics, lr=hp.critic_learning_rate, fused=True),
             torch.optim.Adam([self.log_alpha], lr=hp.alpha_learning_rate, fused=True),
         ]

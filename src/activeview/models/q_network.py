@@ -82,8 +82,15 @@ class QNetwork(nn.Module):
         return self.observation.keys + ((TIMESTEP,) if self.config.timestep else ())
 
     def forward(self, obs: Mapping[str, Tensor]) -> Tensor:
+        return self.decide(self.encode(obs), obs)
+
+    def encode(self, obs: Mapping[str, Tensor]) -> Tensor:
+        """The observation encoder's tokens (N, embed_dim): what networks can share."""
         require_keys(obs, self.keys)
-        token = self.observation(obs)
+        return self.observation(obs)
+
+    def decide(self, token: Tensor, obs: Mapping[str, Tensor]) -> Tensor:
+        """Tokens of :meth:`encode` (and ``obs``'s timestep) -> (N, n_actions) outputs."""
         if self.embed_timestep is not None:
             timestep = obs[TIMESTEP]
             if timestep.shape != token.shape[:1] or timestep.dtype != torch.int64:
