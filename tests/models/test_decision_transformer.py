@@ -96,6 +96,7 @@ def test_fewer_steps_than_context_are_fine_more_are_refused() -> None:
         ({"context": 0}, "context"),
         ({"horizon": 0}, "horizon"),
         ({"dropout": 1.0}, "dropout"),
+        ({"attention_dropout": -0.1}, "model.dt.attention_dropout=-0.1"),
     ],
 )
 def test_bad_dt_config_is_refused(kwargs: dict, message: str) -> None:
@@ -173,6 +174,24 @@ def test_dropout_only_in_training() -> None:
     torch.manual_seed(0)
     first = model(batch)
     assert not torch.allclose(first, model(batch))
+
+
+def test_attention_dropout_has_its_own_rate_and_defaults_to_dropout() -> None:
+    assert DTConfig(dropout=0.2).attention_rate == 0.2
+    assert DTConfig(dropout=0.2, attention_dropout=0.0).attention_rate == 0.0
+    batch = windows()
+    for dropout, attention, random in ((0.0, 0.5, True), (0.0, 0.0, False)):
+        config = DTConfig(
+            context=K,
+            horizon=T,
+            n_layer=2,
+            n_head=2,
+            n_embd=32,
+            dropout=dropout,
+            attention_dropout=attention,
+        )
+        model = DecisionTransformer(config, OBSERVATION).train()
+        assert torch.allclose(model(batch), model(batch)) is not random
 
 
 def test_gradient_reaches_every_parameter() -> None:

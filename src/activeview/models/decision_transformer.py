@@ -28,6 +28,11 @@ class DTConfig:
     embedding only), so the policy cannot read the actions in its context (beyond the paper:
     trained on a teacher's labels, the behaviour's actions in the context are inputs that the
     student's own rollouts never reproduce).
+
+    ``dropout`` drops embeddings, residual branches and attention weights (nanoGPT's single
+    rate); ``attention_dropout`` sets the attention weights' own rate (minGPT's ``attn_pdrop``,
+    which the DT's reference code keeps apart), null = ``dropout``. At 0 attention may take
+    ``scaled_dot_product_attention``'s fused kernels; with dropout it takes the unfused path.
     """
 
     context: int = 10
@@ -36,6 +41,7 @@ class DTConfig:
     n_head: int = 4
     n_embd: int = 128
     dropout: float = 0.1
+    attention_dropout: float | None = None
     action_tokens: bool = True
 
     def __post_init__(self) -> None:
@@ -52,15 +58,22 @@ class DTConfig:
                 f"model.dt.n_embd={self.n_embd} is not divisible by model.dt.n_head={self.n_head}: "
                 "use an n_embd that is a multiple of n_head"
             )
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"model.dt.dropout={self.dropout} must be in [0, 1)")
+        for name in ("dropout", "attention_dropout"):
+            rate = getattr(self, name)
+            if rate is not None and not 0.0 <= rate < 1.0:
+                raise ValueError(f"model.dt.{name}={rate} must be in [0, 1)")
+
+    @property
+    def attention_rate(self) -> float:
+        """The attention weights' dropout rate."""
+        return self.dropout if self.attention_dropout is None else self.attention_dropout
 
 
 class CausalSelfAttention(nn.Module):
     def __init__(self, config: DTConfig) -> None:
         super().__init__()
         self.n_head = config.n_head
-        self.dropout = config.dropout
+        self.dropout = config.attention_rate
         self.qkv = nn.Linear(config.n_embd, 3 * config.n_embd)
         self.proj = nn.Linear(config.n_embd, config.n_embd)
         self.resid_dropout = nn.Dropout(config.dropout)
