@@ -33,3 +33,13 @@ overrides:
     trainer.check_val_every_n_epoch: 5
     trainer.enable_progress_bar: false
     trainer.enable_model_summary: false
+  # The SAC family's actor and critics share one observation encoder, trained by the critics
+  # (SAC-AE, DrQ; the paper states no SAC architecture): 1.37 GFLOP per update instead of 2.22.
+  sac: {model.init_args.shared_encoder: true}
+  cql-sac-offline: {model.init_args.shared_encoder: true}
+  cql-sac-online: {model.init_args.shared_encoder: true}
+  # The DTs keep dropout 0.1 on embeddings and residual branches but not on the attention
+  # weights (the paper states no dropout), so that attention takes the fused kernels.
+  dt-offline: {model.init_args.dt.attention_dropout: 0.0}
+  dt-online-random: {model.init_args.dt.attention_dropout: 0.0}
+  dt-online-expert: {model.init_args.dt.attention_dropout: 0.0}

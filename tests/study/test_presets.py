@@ -72,6 +72,12 @@ def test_the_cached_preset_plans_cached_runs_and_narrows_by_category_and_seed(da
         "cached:detector+cached:depth-grid+target+class"
     }
     assert load_preset("paper_cached", {"dataset": dataset, "seeds": [1]}).seeds == (1,)
+    shared = ("--model.init_args.shared_encoder", "true")
+    fused = ("--model.init_args.dt.attention_dropout", "0.0")
+    for run in trained:
+        pairs = set(zip(run.args[::2], run.args[1::2], strict=True))
+        assert (shared in pairs) is ("sac" in run.method)
+        assert (fused in pairs) is run.method.startswith("dt-")
 
 
 def test_the_plan_crosses_methods_categories_seeds_and_ablation_once_each(dataset, tmp_path):
