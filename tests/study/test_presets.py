@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -10,7 +11,8 @@ import yaml
 
 from activeview.data.storage import MANIFEST, SCHEMA_VERSION
 from activeview.study.paper import LEARNED_METHODS, METHOD_NAMES
-from activeview.study.presets import load_preset, observation_tag, plan_runs
+from activeview.study.presets import gradient_updates, load_preset, observation_tag, plan_runs
+from activeview.study.reproduce import execute
 from activeview.utils.errors import UserError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -78,6 +80,38 @@ def test_the_cached_preset_plans_cached_runs_and_narrows_by_category_and_seed(da
         pairs = set(zip(run.args[::2], run.args[1::2], strict=True))
         assert (shared in pairs) is ("sac" in run.method)
         assert (fused in pairs) is run.method.startswith("dt-")
+
+
+class RecordingLauncher:
+    """A launcher that runs nothing and remembers the order it was given the fits in."""
+
+    def __init__(self) -> None:
+        self.fits: list = []
+
+    def launch(self, fits, store, logs):
+        self.fits += fits
+        return iter(())
+
+
+def test_a_sitting_starts_the_fits_with_the_most_gradient_updates_first(dataset, tmp_path):
+    preset = load_preset(
+        "paper_cached", {"dataset": dataset, "seeds": [0], "categories": ["kitchen"]}
+    )
+    fits = [run for run in plan_runs(preset) if run.config is not None]
+    updates = {run.method: gradient_updates(run) for run in fits}
+    assert updates["dt-online-expert"] == 115 * 50 and updates["dt-offline"] == 15 * 50
+    assert updates["sac"] == 101 * 100  # the data module's default steps per epoch
+    assert updates["reinforce"] == 101
+    (dt,) = [run for run in fits if run.method == "dt-online-expert"]
+    shortened = dataclasses.replace(dt, args=(*dt.args, "--trainer.max_epochs", "2"))
+    assert gradient_updates(shortened) == 2 * 50  # the arguments win over the config
+    launcher = RecordingLauncher()
+    execute(fits, preset, dataset, None, tmp_path / "logs", launcher, report=lambda line: None)
+    order = [gradient_updates(run) for run in launcher.fits]
+    assert sorted(launcher.fits, key=lambda run: run.method) == sorted(
+        fits, key=lambda run: run.method
+    )
+    assert order == sorted(order, reverse=True) and launcher.fits[-1].method == "reinforce"
 
 
 def test_the_plan_crosses_methods_categories_seeds_and_ablation_once_each(dataset, tmp_path):

@@ -15,7 +15,9 @@ a preset are relative to the working directory, as in the experiment configs.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +32,7 @@ from activeview.study.paper import (
 )
 from activeview.study.results import BootstrapConfig
 from activeview.tracking import default_run_name
+from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.fit import EvaluationConfig
 from activeview.utils.config import from_mapping, load_yaml
 from activeview.utils.errors import ConfigError
@@ -429,6 +432,29 @@ def plan_runs(preset: Preset, dataset: Path | None = None) -> list[PlannedRun]:
                 run = _planned(preset, method, variant, category, seed, dataset)
                 runs.setdefault(run.key, run)
     return list(runs.values())
+
+
+def gradient_updates(run: PlannedRun) -> int:
+    """The gradient updates of a planned fit: ``trainer.max_epochs`` x ``data.steps_per_epoch``
+    as its config and then its arguments set them (unbounded epochs count as the most).
+
+    A sitting starts its fits in decreasing order of this, so that the short ones fill its end
+    instead of a long one running on alone.
+    """
+    assert run.config is not None
+    config = load_yaml(run.config)
+    defaults = inspect.signature(TrajectoryDataModule).parameters
+    values = {
+        "--trainer.max_epochs": (config.get("trainer") or {}).get("max_epochs", 1),
+        "--data.steps_per_epoch": (config.get("data") or {}).get(
+            "steps_per_epoch", defaults["steps_per_epoch"].default
+        ),
+    }
+    for key, value in zip(run.args[::2], run.args[1::2], strict=False):
+        if key in values:
+            values[key] = value
+    epochs, steps = (int(value) for value in values.values())
+    return sys.maxsize if epochs < 0 else epochs * steps
 
 
 def _planned(

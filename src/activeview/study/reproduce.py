@@ -40,6 +40,7 @@ from activeview.study.presets import (
     PlannedRun,
     Preset,
     ablation_observation,
+    gradient_updates,
     plan_runs,
     run_config_hash,
     run_name,
@@ -169,7 +170,8 @@ def execute(
     launcher: Launcher,
     report: Callable[[str], None] = print,
 ) -> list[Outcome]:
-    """Run every planned run: reference policies first, then the fits through ``launcher``."""
+    """Run every planned run: reference policies first, then the fits through ``launcher``,
+    those with the most gradient updates first."""
     logs.mkdir(parents=True, exist_ok=True)
     outcomes = []
     total = len(runs)
@@ -185,7 +187,8 @@ def execute(
     for run in runs:
         if run.config is None:
             done(run_reference(run, preset, dataset, store))
-    for outcome in launcher.launch([run for run in runs if run.config is not None], store, logs):
+    fits = [run for run in runs if run.config is not None]
+    for outcome in launcher.launch(sorted(fits, key=gradient_updates, reverse=True), store, logs):
         done(outcome)
     return outcomes
 
