@@ -35,6 +35,7 @@ overrides:
     trainer.enable_model_summary: false
   # The SAC family's actor and critics share one observation encoder, trained by the critics
   # (SAC-AE, DrQ; the paper states no SAC architecture): 1.37 GFLOP per update instead of 2.22.
+  # On the bathroom it moved one row: SAC under the paper's protocol, 1.26x against 1.51x (README).
   sac: {model.init_args.shared_encoder: true}
   cql-sac-offline: {model.init_args.shared_encoder: true}
   cql-sac-online: {model.init_args.shared_encoder: true}
