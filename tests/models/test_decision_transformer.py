@@ -25,19 +25,12 @@ OBS_KEYS = ("rgb", "depth", "target", "target_class")
 
 
 def tiny_model(
-    n_layer: int = 2, observation: ObservationConfig = OBSERVATION, action_tokens: bool = True
-):
+    n_layer: int = 2, observation: ObservationConfig = OBSERVATION, **config: object
+) -> DecisionTransformer:
+    """A small DT in eval mode; ``config`` replaces fields of its DTConfig (dropout 0.1)."""
     torch.manual_seed(0)
-    config = DTConfig(
-        context=K,
-        horizon=T,
-        n_layer=n_layer,
-        n_head=2,
-        n_embd=32,
-        dropout=0.1,
-        action_tokens=action_tokens,
-    )
-    return DecisionTransformer(config, observation).eval()
+    sizes = {"context": K, "horizon": T, "n_layer": n_layer, "n_head": 2, "n_embd": 32}
+    return DecisionTransformer(DTConfig(**{**sizes, "dropout": 0.1, **config}), observation).eval()
 
 
 def windows(batch: int = 3, steps: int = K, seed: int = 0, first: int = 2) -> dict:
@@ -180,17 +173,8 @@ def test_attention_dropout_has_its_own_rate_and_defaults_to_dropout() -> None:
     assert DTConfig(dropout=0.2).attention_rate == 0.2
     assert DTConfig(dropout=0.2, attention_dropout=0.0).attention_rate == 0.0
     batch = windows()
-    for dropout, attention, random in ((0.0, 0.5, True), (0.0, 0.0, False)):
-        config = DTConfig(
-            context=K,
-            horizon=T,
-            n_layer=2,
-            n_head=2,
-            n_embd=32,
-            dropout=dropout,
-            attention_dropout=attention,
-        )
-        model = DecisionTransformer(config, OBSERVATION).train()
+    for attention, random in ((0.5, True), (0.0, False)):
+        model = tiny_model(dropout=0.0, attention_dropout=attention).train()
         assert torch.allclose(model(batch), model(batch)) is not random
 
 
