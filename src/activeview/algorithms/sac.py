@@ -55,8 +55,8 @@ class SACModule(MarkovModule):
         shared_encoder: one observation encoder for the actor and both critics, trained by the
             critics' loss only (the actor's gradient stops at its token), and one target
             encoder for both target critics, as in SAC-AE (Yarats et al. 2021) and DrQ. Beyond
-            the paper, which states no SAC architecture: an update encodes each observation
-            once instead of three times. Default false: a network each.
+            the paper, which states no SAC architecture: an update runs three encoder passes
+            instead of six. Default false: a network each.
         method: the method's name in reports and run tags.
         seed: seeds validation and the per-epoch torch seed, so a resumed run is identical.
     """
