@@ -73,7 +73,7 @@ class CausalSelfAttention(nn.Module):
     def __init__(self, config: DTConfig) -> None:
         super().__init__()
         self.n_head = config.n_head
-        self.dropout = config.attention_rate
+        self.attention_dropout = config.attention_rate
         self.qkv = nn.Linear(config.n_embd, 3 * config.n_embd)
         self.proj = nn.Linear(config.n_embd, config.n_embd)
         self.resid_dropout = nn.Dropout(config.dropout)
@@ -87,7 +87,7 @@ class CausalSelfAttention(nn.Module):
             k,
             v,
             attn_mask=attn_mask,
-            dropout_p=self.dropout if self.training else 0.0,
+            dropout_p=self.attention_dropout if self.training else 0.0,
             is_causal=attn_mask is None,
         )
         y = y.transpose(1, 2).contiguous().view(batch, tokens, width)
