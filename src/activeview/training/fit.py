@@ -36,7 +36,7 @@ from activeview.training.diagnostics import (
     DiagnosticsConfig,
     module_rtg_curve,
 )
-from activeview.training.online import OFFLINE_CHECKPOINT
+from activeview.training.online import OFFLINE_BEST_CHECKPOINT, OFFLINE_CHECKPOINT
 from activeview.training.policy_module import PolicyModule, evaluate_module
 from activeview.training.signals import TrainingStopped, stop_callback, stopped
 from activeview.utils.errors import ConfigError
@@ -56,6 +56,9 @@ class EvaluationConfig:
         seed: seeds the episode choice.
         offline_stage: also evaluate the model that left the offline stage (``offline.ckpt``
             of an online run, e.g. DT-Offline for DT-Online-Expert), logged as ``<split>_offline``.
+        offline_best: also evaluate the offline stage's best-validation model
+            (``offline_best.ckpt`` of an online run), logged as ``<split>_offline_best``: what a
+            fit of the offline stage alone would report (a preset's ``offline_from_online``).
         select_target_return: beyond the paper, for return-conditioned policies (the DT):
             evaluate each checkpoint at the first return-to-go that earns it the most on the
             validation plans, among ``diagnostics.rtg_targets`` and its own (T unless
@@ -68,6 +71,7 @@ class EvaluationConfig:
     episodes: int = 1000
     seed: int = 0
     offline_stage: bool = True
+    offline_best: bool = False
     select_target_return: bool = False
 
     def __post_init__(self) -> None:
@@ -81,6 +85,9 @@ class EvaluationConfig:
         """The splits evaluated, the headline first."""
         extra = self.heldout and self.split != HELDOUT_SPLIT
         return (self.split, HELDOUT_SPLIT) if extra else (self.split,)
+
+
+OFFLINE_BEST_STAGE = "offline_best"
 
 
 def metric_key(split: str, stage: str = "") -> str:
@@ -138,7 +145,8 @@ def run_fit(
     logger: MLFlowLogger = trainer.logger
     directory = Path(trainer.checkpoint_callback.dirpath)
     best, offline = directory / BEST_CHECKPOINT, directory / OFFLINE_CHECKPOINT
-    for path in (best, directory / LAST_CHECKPOINT, offline):
+    offline_best = directory / OFFLINE_BEST_CHECKPOINT
+    for path in (best, directory / LAST_CHECKPOINT, offline, offline_best):
         if path.is_file():
             log_file(logger, path, "checkpoints")
     offline = offline if offline.is_file() else None
@@ -153,6 +161,8 @@ def run_fit(
         stages = [(best, "")]
         if offline is not None and evaluation.offline_stage:
             stages.append((offline, "offline"))
+        if offline is not None and evaluation.offline_best:
+            stages.append((offline_best, OFFLINE_BEST_STAGE))
         targets = {stage: None for _, stage in stages}
         if evaluation.select_target_return and module.conditions_on_return:
             for path, stage in stages:

@@ -7,6 +7,10 @@ its online loss. It stops the run after the epoch that trained on the last of ``
 
 Before the first rollout it saves the offline stage's model as ``offline.ckpt`` beside the run's
 other checkpoints: that model is DT-Offline (or the pre-trained start of any online method).
+As the first online epoch starts, it copies the run's best checkpoint so far to
+``offline_best.ckpt``: the offline stage's best-validation model, the checkpoint an offline fit
+of the same config and seed would evaluate (its epochs are this run's first ones, update for
+update), or the model that left the stage where no validation ran in it.
 
 Under DDP rank 0 rolls out and broadcasts the trajectories, so every rank's buffer stays equal.
 Episode choice and action sampling are seeded by (seed, epoch): a resumed run repeats them.
@@ -15,6 +19,7 @@ Episode choice and action sampling are seeded by (seed, epoch): a resumed run re
 from __future__ import annotations
 
 import math
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +37,7 @@ from activeview.training.buffer import Trajectories
 from activeview.utils.errors import ConfigError
 
 OFFLINE_CHECKPOINT = "offline.ckpt"
+OFFLINE_BEST_CHECKPOINT = "offline_best.ckpt"
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,12 @@ class OnlineFinetuning(Callback):
         if not trainer.fast_dev_run:  # its single epoch is checked in on_train_epoch_end
             self.config.check_max_epochs(trainer.max_epochs)
 
+    def on_train_epoch_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        # Not at the offline stage's last epoch end: the best checkpoint is saved after this
+        # callback's hooks there (Lightning runs ModelCheckpoint last).
+        if trainer.current_epoch == self.config.start_epoch:
+            save_offline_best_checkpoint(trainer)
+
     def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         if trainer.sanity_checking:
             return
@@ -169,3 +181,18 @@ def save_offline_checkpoint(trainer: L.Trainer) -> None:
     callback = trainer.checkpoint_callback
     if not trainer.fast_dev_run and callback is not None and callback.dirpath is not None:
         trainer.save_checkpoint(Path(callback.dirpath) / OFFLINE_CHECKPOINT)
+
+
+def save_offline_best_checkpoint(trainer: L.Trainer) -> None:
+    """Copy the best checkpoint so far (else ``offline.ckpt``) to ``offline_best.ckpt`` on rank
+    0; nothing without a checkpoint directory."""
+    callback = trainer.checkpoint_callback
+    if trainer.fast_dev_run or callback is None or callback.dirpath is None:
+        return
+    if trainer.is_global_zero:
+        directory = Path(callback.dirpath)
+        best = Path(callback.best_model_path) if callback.best_model_path else None
+        source = best if best is not None and best.is_file() else directory / OFFLINE_CHECKPOINT
+        if source.is_file():
+            shutil.copyfile(source, directory / OFFLINE_BEST_CHECKPOINT)
+    trainer.strategy.barrier()
