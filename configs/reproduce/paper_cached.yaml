@@ -22,6 +22,11 @@ methods: [random, expert, reinforce, dqn, sac, cql-dqn-offline, cql-sac-offline,
 categories: [bathroom, bedroom, kitchen, living_room]
 seeds: [0, 1, 2]
 evaluation: {split: test, episodes: 1000, seed: 0}
+# DT-Offline, CQL-SAC-Offline and CQL-DQN-Offline are the first 15 epochs of DT-Online-Expert,
+# CQL-SAC-Online and CQL-DQN-Online (same configs outside the online stage, same seeds): their
+# rows are read from those fits' offline stages, evaluated at the stage's best-validation
+# checkpoint as their own fits would be, instead of 9 fits of their own (README).
+offline_from_online: true
 bootstrap: {reps: 2000, seed: 0}
 overrides:
   all:

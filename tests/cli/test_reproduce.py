@@ -129,3 +129,43 @@ def test_a_crashed_run_is_missing_from_the_tables_and_fails_the_command(
     assert "missing runs (1 of 3)" in table1
     assert "| Random | " in table1 and "| Random | missing" not in table1
     assert "missing" in (out / "paper_comparison.md").read_text()
+
+
+def test_offline_rows_from_online_fits_are_their_offline_stage_and_resume(
+    tiny_dataset, mlflow_root, tmp_path, capsys
+):
+    tiny = yaml.safe_load((REPO / "configs" / "experiment" / "tiny.yaml").read_text())
+    offline = tiny | {
+        "online": None,
+        "trainer": tiny["trainer"] | {"max_epochs": tiny["online"]["start_epoch"]},
+    }
+    offline["model"]["init_args"] = tiny["model"]["init_args"] | {"method": "dt-offline"}
+    (tmp_path / "dt_offline.yaml").write_text(yaml.safe_dump(offline))
+    content = yaml.safe_load((REPO / "configs" / "reproduce" / "tiny.yaml").read_text())
+    content.pop("ablation")
+    content |= {
+        "methods": ["random", "dt-offline", "dt-online-expert"],
+        "configs": content["configs"] | {"dt-offline": str(tmp_path / "dt_offline.yaml")},
+        "offline_from_online": True,
+    }
+    preset = tmp_path / "offline_stage.yaml"
+    preset.write_text(yaml.safe_dump(content))
+    out = tmp_path / "out"
+    argv = ("--preset", preset, "--out", out, "--dataset", tiny_dataset)
+    code, stdout, stderr = reproduce(capsys, *argv, "--tracking-root", mlflow_root)
+    assert code == 0, stderr
+    runs = {run.tags["method"]: run for run in find_runs(store(mlflow_root), "reproduce-tiny")}
+    assert set(runs) == {"random", "dt-offline", "dt-online-expert"}
+    derived, source = runs["dt-offline"], runs["dt-online-expert"]
+    assert derived.status == "FINISHED" and derived.tags["derived_from"] == source.run_id
+    assert derived.params["stage"] == "offline_best"
+    for split in ("test", "train_heldout"):
+        for metric in ("reward_mean", "failure_rate"):
+            key = f"{split}/{metric}"
+            assert derived.metrics[key] == source.metrics[f"{split}_offline_best/{metric}"]
+    assert "| DT-Offline |" in (out / "table1.md").read_text()
+    listed = {row["method"]: row for row in csv.DictReader((out / "runs.csv").open())}
+    assert listed["dt-offline"]["in_tables"] == "True"
+
+    code, stdout, _ = reproduce(capsys, *argv, "--tracking-root", mlflow_root)
+    assert code == 0 and "3 finished before, 0 to run" in stdout

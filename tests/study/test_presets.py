@@ -11,7 +11,13 @@ import yaml
 
 from activeview.data.storage import MANIFEST, SCHEMA_VERSION
 from activeview.study.paper import LEARNED_METHODS, METHOD_NAMES
-from activeview.study.presets import gradient_updates, load_preset, observation_tag, plan_runs
+from activeview.study.presets import (
+    OFFLINE_STAGE_OF,
+    gradient_updates,
+    load_preset,
+    observation_tag,
+    plan_runs,
+)
 from activeview.study.reproduce import execute
 from activeview.utils.errors import UserError
 
@@ -69,7 +75,7 @@ def test_the_cached_preset_plans_cached_runs_and_narrows_by_category_and_seed(da
     runs = plan_runs(preset)
     assert {run.category for run in runs} == {"kitchen"} and len(runs) == 13 * 3
     trained = [run for run in runs if run.config is not None]
-    assert len(trained) == 10 * 3
+    assert len(trained) == 7 * 3  # the three offline methods are online fits' offline stages
     assert {run.observation for run in trained} == {
         "cached:detector+cached:depth-grid+target+class"
     }
@@ -95,7 +101,8 @@ class RecordingLauncher:
 
 def test_a_sitting_starts_the_fits_with_the_most_gradient_updates_first(dataset, tmp_path):
     preset = load_preset(
-        "paper_cached", {"dataset": dataset, "seeds": [0], "categories": ["kitchen"]}
+        "paper_cached",
+        {"dataset": dataset, "seeds": [0], "categories": ["kitchen"], "offline_from_online": False},
     )
     fits = [run for run in plan_runs(preset) if run.config is not None]
     updates = {run.method: gradient_updates(run) for run in fits}
@@ -112,6 +119,71 @@ def test_a_sitting_starts_the_fits_with_the_most_gradient_updates_first(dataset,
         fits, key=lambda run: run.method
     )
     assert order == sorted(order, reverse=True) and launcher.fits[-1].method == "reinforce"
+
+
+def pairs_of(run) -> dict[str, str]:
+    return dict(zip(run.args[::2], run.args[1::2], strict=True))
+
+
+def test_offline_rows_can_come_from_the_online_fits_offline_stages(dataset):
+    changes = {"dataset": dataset, "seeds": [0], "categories": ["kitchen"]}
+    by_method = {run.method: run for run in plan_runs(load_preset("paper_cached", changes))}
+    for offline, online in OFFLINE_STAGE_OF.items():
+        derived, source = by_method[offline], by_method[online]
+        assert derived.config is None and not derived.is_reference and derived.source == source
+        assert derived.key == (offline, "kitchen", 0, source.observation)
+        assert pairs_of(source)["--evaluation.offline_best"] == "true"
+    assert "--evaluation.offline_best" not in pairs_of(by_method["dt-online-random"])
+    assert by_method["random"].is_reference
+    separate = plan_runs(load_preset("paper_cached", changes | {"offline_from_online": False}))
+    assert all(run.source is None for run in separate)
+    assert all("--evaluation.offline_best" not in run.args for run in separate)
+    assert {run.method for run in separate if run.config is not None} >= set(OFFLINE_STAGE_OF)
+
+
+def offline_stage_preset(dataset: Path, tmp_path: Path, change: dict, **preset) -> str:
+    """A preset of DT-Offline and DT-Online-Expert whose DT-Offline config is the shipped one
+    with ``change`` (dotted key -> value)."""
+    config = yaml.safe_load((REPO / "configs" / "experiment" / "dt_offline.yaml").read_text())
+    for key, value in change.items():
+        *parents, leaf = key.split(".")
+        node = config
+        for parent in parents:
+            node = node[parent]
+        node[leaf] = value
+    path = tmp_path / "dt_offline.yaml"
+    path.write_text(yaml.safe_dump(config))
+    content = {
+        "dataset": str(dataset),
+        "methods": ["dt-offline", "dt-online-expert"],
+        "configs": {"dt-offline": str(path)},
+        "offline_from_online": True,
+        **preset,
+    }
+    return write(tmp_path, **content)
+
+
+@pytest.mark.parametrize(
+    ("change", "preset", "message"),
+    [
+        ({"data.buffer_size": 500}, {}, r"data.buffer_size is 500 in .*dt_offline.yaml but 2000"),
+        ({"trainer.max_epochs": 10}, {}, r"trains 10 epochs, but the online stage of .* epoch 15"),
+        (
+            {},
+            {"overrides": {"dt-offline": {"data.batch_size": 8}}},
+            "the same overrides for dt-offline and dt-online-expert",
+        ),
+    ],
+)
+def test_offline_from_online_refuses_an_offline_fit_the_online_one_does_not_begin_with(
+    change, preset, message, dataset, tmp_path
+):
+    with pytest.raises(UserError, match=message) as error:
+        load_preset(offline_stage_preset(dataset, tmp_path, change, **preset))
+    assert "offline_from_online: false" in str(error.value)
+    load_preset(
+        offline_stage_preset(dataset, tmp_path, change, **preset, offline_from_online=False)
+    )
 
 
 def test_the_plan_crosses_methods_categories_seeds_and_ablation_once_each(dataset, tmp_path):

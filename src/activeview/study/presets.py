@@ -54,6 +54,24 @@ VARIANT_OFF: dict[str, tuple[str, ...]] = {
 }
 LAUNCHERS = ("local", "submitit")  # activeview.study.launchers
 EXECUTORS = ("slurm", "local")  # submitit's: sbatch, or processes on this machine
+# offline method -> the online method whose fit begins with it: the online config's first
+# ``online.start_epoch`` epochs are the offline config's fit, update for update (a preset's
+# ``offline_from_online``).
+OFFLINE_STAGE_OF = {
+    "dt-offline": "dt-online-expert",
+    "cql-sac-offline": "cql-sac-online",
+    "cql-dqn-offline": "cql-dqn-online",
+}
+# What an online config may set beyond its offline counterpart: settings of its online stage.
+ONLINE_STAGE_KEYS = (
+    "online",
+    "model.init_args.online_entropy_weight",
+    "model.init_args.online_cql_alpha",
+    "model.init_args.epsilon_end",
+    "model.init_args.exploration_epochs",
+)
+# Where the two configs differ by design: the method's name, the run length, the experiment.
+OWN_KEYS = ("model.init_args.method", "trainer.max_epochs", "tracking")
 # Set by the preset for every run (its identity and evaluation), never by an override.
 PROTOCOL_KEYS = (
     "data.dataset",
@@ -123,18 +141,25 @@ class Preset:
     launcher: str = "local"  # a name of LAUNCHERS
     gpus: tuple[int, ...] | None = None  # local workers' devices; None = every visible one
     slurm: SlurmConfig = field(default_factory=SlurmConfig)
+    offline_from_online: bool = False
 
 
 @dataclass(frozen=True)
 class PlannedRun:
-    """One run of the reproduction: a reference evaluation or an ``activeview fit``."""
+    """One run of the reproduction: a reference evaluation, an ``activeview fit``, or the
+    offline stage of another run's fit (``source``, a preset's ``offline_from_online``)."""
 
     method: str
     category: str
     seed: int
     observation: str  # the observation tag the run records
-    config: Path | None = None  # None: a reference policy, evaluated in process
+    config: Path | None = None  # None: a reference policy or an offline stage, in process
     args: tuple[str, ...] = ()  # `activeview fit` arguments after the config
+    source: PlannedRun | None = None  # the online fit whose offline stage this run reports
+
+    @property
+    def is_reference(self) -> bool:
+        return self.config is None and self.source is None
 
     @property
     def key(self) -> tuple[str, str, int, str]:
@@ -225,6 +250,13 @@ class PresetFile:
         ablation: Table II's ablation, null = none.
         evaluation: how every run is evaluated.
         bootstrap: the tables' bootstrap intervals.
+        offline_from_online: beyond the paper's bookkeeping, not its method: an offline method
+            whose online counterpart the preset also trains (DT-Offline and DT-Online-Expert,
+            CQL-SAC-Offline and -Online, CQL-DQN-Offline and -Online) takes its rows from the
+            offline stage of that method's fit of the same category and seed, instead of a fit
+            of its own: the same updates, evaluated at the offline stage's best-validation
+            checkpoint, as its own fit would be. The two configs and overrides must agree
+            outside the online stage (checked). Default false: every method its own fit.
     """
 
     dataset: str
@@ -242,6 +274,7 @@ class PresetFile:
     launcher: str = "local"
     gpus: tuple[int, ...] | None = None
     slurm: SlurmConfig = field(default_factory=SlurmConfig)
+    offline_from_online: bool = False
 
     def __post_init__(self) -> None:
         _check_names(self.methods, "methods", tuple(METHOD_NAMES))
@@ -295,6 +328,11 @@ def _resolve(path: Path, spec: PresetFile) -> Preset:
     dataset = Path(spec.dataset)
     ablation_method = None if spec.ablation is None else spec.ablation.method
     trained = [m for m in (*spec.methods, ablation_method) if m in LEARNED_METHODS]
+    configs = _configs(spec.configs, trained, where)
+    overrides = _overrides(spec.overrides, trained, where)
+    if spec.offline_from_online:
+        for offline, online in offline_stage_pairs(spec.methods):
+            check_offline_stage(offline, online, configs, overrides, where)
     return Preset(
         name=path.stem,
         dataset=dataset,
@@ -304,8 +342,8 @@ def _resolve(path: Path, spec: PresetFile) -> Preset:
         methods=spec.methods,
         categories=_categories(spec.categories, dataset, where),
         seeds=spec.seeds,
-        configs=_configs(spec.configs, trained, where),
-        overrides=_overrides(spec.overrides, trained, where),
+        configs=configs,
+        overrides=overrides,
         ablation_method=ablation_method,
         ablation=() if spec.ablation is None else spec.ablation.variants,
         evaluation=spec.evaluation,
@@ -313,7 +351,57 @@ def _resolve(path: Path, spec: PresetFile) -> Preset:
         launcher=spec.launcher,
         gpus=spec.gpus,
         slurm=spec.slurm,
+        offline_from_online=spec.offline_from_online,
     )
+
+
+def offline_stage_pairs(methods: Sequence[str]) -> list[tuple[str, str]]:
+    """(offline, online) methods of :data:`OFFLINE_STAGE_OF` that ``methods`` both hold."""
+    return [(off, on) for off, on in OFFLINE_STAGE_OF.items() if off in methods and on in methods]
+
+
+def check_offline_stage(
+    offline: str,
+    online: str,
+    configs: Mapping[str, Path],
+    overrides: Mapping[str, tuple[str, ...]],
+    where: str,
+) -> None:
+    """Refuse ``offline_from_online`` where ``online``'s fit does not begin with ``offline``'s:
+    a setting outside the online stage that differs, or an offline run length other than the
+    online config's ``online.start_epoch``."""
+    fix = "make them agree or set offline_from_online: false"
+    if overrides[offline] != overrides[online]:
+        raise ConfigError(
+            f"{where}: offline_from_online needs the same overrides for {offline} and {online}: "
+            f"{fix}"
+        )
+    own, other = (_leaves(load_yaml(configs[m])) for m in (offline, online))
+    for key in sorted(own.keys() | other.keys()):
+        if key.startswith(OWN_KEYS) or (key not in own and key.startswith(ONLINE_STAGE_KEYS)):
+            continue
+        if own.get(key) != other.get(key):
+            raise ConfigError(
+                f"{where}: offline_from_online: {key} is {own.get(key)!r} in {configs[offline]} "
+                f"but {other.get(key)!r} in {configs[online]}: {fix}"
+            )
+    epochs, start = own.get("trainer.max_epochs"), other.get("online.start_epoch")
+    if epochs != start:
+        raise ConfigError(
+            f"{where}: offline_from_online: {configs[offline]} trains {epochs} epochs, but the "
+            f"online stage of {configs[online]} starts at epoch {start}: {fix}"
+        )
+
+
+def _leaves(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping's values by dotted key (an empty mapping is a value)."""
+    leaves: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if isinstance(value, Mapping) and value:
+            leaves |= _leaves(value, f"{prefix}{key}.")
+        else:
+            leaves[f"{prefix}{key}"] = value
+    return leaves
 
 
 def _categories(value: tuple[str, ...] | None, dataset: Path, where: str) -> tuple[str, ...]:
@@ -423,13 +511,18 @@ def plan_runs(preset: Preset, dataset: Path | None = None) -> list[PlannedRun]:
     variant is usually Table I's run of the method). ``dataset`` replaces the preset's path in
     the fit arguments (e.g. made absolute)."""
     dataset = preset.dataset if dataset is None else dataset
+    stages = dict(offline_stage_pairs(preset.methods)) if preset.offline_from_online else {}
     runs: dict[tuple[str, str, int, str], PlannedRun] = {}
     variants: list[tuple[str, str | None]] = [(m, None) for m in preset.methods]
     variants += [(preset.ablation_method, v) for v in preset.ablation]
     for method, variant in variants:
         for category in preset.categories:
             for seed in preset.seeds:
-                run = _planned(preset, method, variant, category, seed, dataset)
+                if method in stages:
+                    source = _planned(preset, stages[method], None, category, seed, dataset)
+                    run = PlannedRun(method, category, seed, source.observation, source=source)
+                else:
+                    run = _planned(preset, method, variant, category, seed, dataset)
                 runs.setdefault(run.key, run)
     return list(runs.values())
 
@@ -479,6 +572,10 @@ def _planned(
         *("--evaluation.seed", str(evaluation.seed + seed)),
         *("--evaluation.offline_stage", str(evaluation.offline_stage).lower()),
     )
+    # The fit whose offline stage gives an offline method's rows evaluates that stage too.
+    sources = dict(offline_stage_pairs(preset.methods)).values()
+    if preset.offline_from_online and variant is None and method in sources:
+        args += ("--evaluation.offline_best", "true")
     observation = observation_tag(config, (*overrides, *turned_off))
     return PlannedRun(method, category, seed, observation, config, args)
 

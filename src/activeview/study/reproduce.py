@@ -7,8 +7,10 @@ reference policies (Random, Expert, Oracle) in this process, logged like a fit (
 ``evaluation/<split>.json``, ``<split>/*`` metrics for each protocol of the preset's
 ``evaluation``), and trained methods as ``activeview fit``
 processes through the preset's launcher (:mod:`activeview.study.launchers`: local subprocesses
-``workers`` at a time, or a SLURM job array via submitit). An interrupted reproduction
-therefore resumes where it stopped. The tables are built from
+``workers`` at a time, or a SLURM job array via submitit). With the preset's
+``offline_from_online``, an offline method's run is logged in this process from the offline
+stage of its online counterpart's finished fit (tag ``derived_from``). An interrupted
+reproduction therefore resumes where it stopped. The tables are built from
 what MLflow holds afterwards, one set per protocol (``table1.md`` for the headline split,
 ``table1_train_heldout.md`` for the paper's), so a run that crashed is missing there, with its
 reason. Every
@@ -61,7 +63,7 @@ from activeview.tracking import (
     resolve_tracking_uri,
     run_tags,
 )
-from activeview.training.fit import metric_key
+from activeview.training.fit import OFFLINE_BEST_STAGE, metric_key
 from activeview.utils.environment import environment_variable
 
 RunKey = tuple[str, str, int, str]
@@ -105,7 +107,10 @@ def finished_runs(
 
 
 def reference_or_fit_hash(run: PlannedRun, evaluation: object) -> str:
-    """A fit's arguments hold its evaluation; a reference run's evaluation is hashed beside."""
+    """A fit's arguments hold its evaluation; a reference run's evaluation is hashed beside;
+    an offline stage's run hashes its source fit's."""
+    if run.source is not None:
+        return run_config_hash(run, reference_or_fit_hash(run.source, evaluation))
     if run.config is None:
         return run_config_hash(run, dataclasses.asdict(evaluation))
     return run_config_hash(run)
@@ -158,6 +163,49 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
     return Outcome(run, "finished", time.perf_counter() - started)
 
 
+# --- Offline stages of online fits ---------------------------------------------------------------
+
+
+def run_offline_stage(run: PlannedRun, preset: Preset, dataset: Path, store: Store) -> Outcome:
+    """Log an offline method's run from its source: the finished online fit of the same
+    category and seed, whose first epochs are this method's fit. Its evaluations of the offline
+    stage's best checkpoint (``<split>_offline_best``) become this run's ``<split>``."""
+    assert run.source is not None
+    started = time.perf_counter()
+    world_hash = read_manifest(dataset)["world_hash"]
+    done = finished_runs(store, [run.source], world_hash, preset.evaluation)
+    if run.source.key not in done:
+        return Outcome(run, "failed", 0.0, f"its online fit {run.source.label} did not finish")
+    source_id = done[run.source.key]
+    reports = {}
+    with tempfile.TemporaryDirectory() as scratch:
+        for split in preset.evaluation.splits:
+            artifact = f"evaluation/{metric_key(split, OFFLINE_BEST_STAGE)}.json"
+            report, reason = _download_report(store, source_id, artifact, Path(scratch) / split)
+            if report is None:
+                return Outcome(run, "failed", time.perf_counter() - started, reason)
+            reports[split] = report.renamed(run.method)
+    client = store.client
+    tags = run_tags(run.method, [run.category], run.observation, run.seed) | {
+        "study": store.study,
+        "run_config": reference_or_fit_hash(run, preset.evaluation),
+        "derived_from": source_id,
+        **dataset_tags(read_manifest(dataset)),
+        **process_tags(),
+    }
+    run_id = client.create_run(store.experiment_id, tags=tags, run_name=run_name(run)).info.run_id
+    params = {"policy": run.method, "derived_from": source_id, "stage": OFFLINE_BEST_STAGE}
+    client.log_batch(run_id, params=[Param(k, v) for k, v in params.items()])
+    now = int(time.time() * 1000)
+    for split, report in reports.items():
+        key = metric_key(split)
+        log_json((client, run_id), report.to_json(), f"evaluation/{key}.json")
+        metrics = report.metrics(key).items()
+        client.log_batch(run_id, metrics=[Metric(k, v, now, 0) for k, v in metrics])
+    client.set_terminated(run_id, "FINISHED")
+    return Outcome(run, "finished", time.perf_counter() - started)
+
+
 # --- The whole reproduction ---------------------------------------------------------------------
 
 
@@ -171,7 +219,7 @@ def execute(
     report: Callable[[str], None] = print,
 ) -> list[Outcome]:
     """Run every planned run: reference policies first, then the fits through ``launcher``,
-    those with the most gradient updates first."""
+    those with the most gradient updates first, then the offline stages of finished fits."""
     logs.mkdir(parents=True, exist_ok=True)
     outcomes = []
     total = len(runs)
@@ -185,11 +233,14 @@ def execute(
         return outcome
 
     for run in runs:
-        if run.config is None:
+        if run.is_reference:
             done(run_reference(run, preset, dataset, store))
     fits = [run for run in runs if run.config is not None]
     for outcome in launcher.launch(sorted(fits, key=gradient_updates, reverse=True), store, logs):
         done(outcome)
+    for run in runs:
+        if run.source is not None:
+            done(run_offline_stage(run, preset, dataset, store))
     return outcomes
 
 
