@@ -173,6 +173,11 @@ def offline_stage_preset(dataset: Path, tmp_path: Path, change: dict, **preset) 
             {"overrides": {"dt-offline": {"data.batch_size": 8}}},
             "the same overrides for dt-offline and dt-online-expert",
         ),
+        (
+            {},
+            {"overrides": {"all": {"trainer.max_epochs": 20}}},
+            "set trainer.max_epochs, where their configs decide where the offline stage ends",
+        ),
     ],
 )
 def test_offline_from_online_refuses_an_offline_fit_the_online_one_does_not_begin_with(

@@ -72,6 +72,8 @@ ONLINE_STAGE_KEYS = (
 )
 # Where the two configs differ by design: the method's name, the run length, the experiment.
 OWN_KEYS = ("model.init_args.method", "trainer.max_epochs", "tracking")
+# What decides the offline fit's length and the online fit's offline stage: not an override.
+STAGE_LENGTH_KEYS = ("trainer.max_epochs", "online")
 # Set by the preset for every run (its identity and evaluation), never by an override.
 PROTOCOL_KEYS = (
     "data.dataset",
@@ -250,7 +252,7 @@ class PresetFile:
         ablation: Table II's ablation, null = none.
         evaluation: how every run is evaluated.
         bootstrap: the tables' bootstrap intervals.
-        offline_from_online: beyond the paper's bookkeeping, not its method: an offline method
+        offline_from_online: a shortcut of the study, not a change of method: an offline method
             whose online counterpart the preset also trains (DT-Offline and DT-Online-Expert,
             CQL-SAC-Offline and -Online, CQL-DQN-Offline and -Online) takes its rows from the
             offline stage of that method's fit of the same category and seed, instead of a fit
@@ -376,6 +378,14 @@ def check_offline_stage(
             f"{where}: offline_from_online needs the same overrides for {offline} and {online}: "
             f"{fix}"
         )
+    for key in overrides[offline][::2]:
+        # The same value would end the offline fit and the online fit's offline stage apart.
+        if key.removeprefix("--").startswith(STAGE_LENGTH_KEYS):
+            raise ConfigError(
+                f"{where}: offline_from_online: the overrides of {offline} and {online} set "
+                f"{key.removeprefix('--')}, where their configs decide where the offline stage "
+                "ends: set it in the configs or set offline_from_online: false"
+            )
     own, other = (_leaves(load_yaml(configs[m])) for m in (offline, online))
     for key in sorted(own.keys() | other.keys()):
         if key.startswith(OWN_KEYS) or (key not in own and key.startswith(ONLINE_STAGE_KEYS)):
@@ -518,7 +528,7 @@ def plan_runs(preset: Preset, dataset: Path | None = None) -> list[PlannedRun]:
     for method, variant in variants:
         for category in preset.categories:
             for seed in preset.seeds:
-                if method in stages:
+                if method in stages and variant is None:
                     source = _planned(preset, stages[method], None, category, seed, dataset)
                     run = PlannedRun(method, category, seed, source.observation, source=source)
                 else:

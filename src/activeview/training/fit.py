@@ -146,7 +146,10 @@ def run_fit(
     directory = Path(trainer.checkpoint_callback.dirpath)
     best, offline = directory / BEST_CHECKPOINT, directory / OFFLINE_CHECKPOINT
     offline_best = directory / OFFLINE_BEST_CHECKPOINT
-    for path in (best, directory / LAST_CHECKPOINT, offline, offline_best):
+    logged = [best, directory / LAST_CHECKPOINT, offline]
+    if evaluation is not None and evaluation.offline_best:  # in the store where it is evaluated
+        logged.append(offline_best)
+    for path in logged:
         if path.is_file():
             log_file(logger, path, "checkpoints")
     offline = offline if offline.is_file() else None
