@@ -166,17 +166,17 @@ def run_reference(run: PlannedRun, preset: Preset, dataset: Path, store: Store) 
 # --- Offline stages of online fits ---------------------------------------------------------------
 
 
-def run_offline_stage(run: PlannedRun, preset: Preset, dataset: Path, store: Store) -> Outcome:
-    """Log an offline method's run from its source: the finished online fit of the same
-    category and seed, whose first epochs are this method's fit. Its evaluations of the offline
-    stage's best checkpoint (``<split>_offline_best``) become this run's ``<split>``."""
+def run_offline_stage(
+    run: PlannedRun, source_id: str | None, preset: Preset, dataset: Path, store: Store
+) -> Outcome:
+    """Log an offline method's run from its source, the finished online fit ``source_id`` of
+    the same category and seed (None: it did not finish), whose first epochs are this method's
+    fit. Its evaluations of the offline stage's best checkpoint (``<split>_offline_best``)
+    become this run's ``<split>``."""
     assert run.source is not None
-    started = time.perf_counter()
-    world_hash = read_manifest(dataset)["world_hash"]
-    done = finished_runs(store, [run.source], world_hash, preset.evaluation)
-    if run.source.key not in done:
+    if source_id is None:
         return Outcome(run, "failed", 0.0, f"its online fit {run.source.label} did not finish")
-    source_id = done[run.source.key]
+    started = time.perf_counter()
     reports = {}
     with tempfile.TemporaryDirectory() as scratch:
         for split in preset.evaluation.splits:
@@ -238,9 +238,13 @@ def execute(
     fits = [run for run in runs if run.config is not None]
     for outcome in launcher.launch(sorted(fits, key=gradient_updates, reverse=True), store, logs):
         done(outcome)
-    for run in runs:
-        if run.source is not None:
-            done(run_offline_stage(run, preset, dataset, store))
+    stages = [run for run in runs if run.source is not None]
+    if stages:
+        world_hash = read_manifest(dataset)["world_hash"]
+        sources = [run.source for run in stages]
+        finished = finished_runs(store, sources, world_hash, preset.evaluation)
+        for run in stages:
+            done(run_offline_stage(run, finished.get(run.source.key), preset, dataset, store))
     return outcomes
 
 
