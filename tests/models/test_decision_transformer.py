@@ -190,6 +190,37 @@ def test_gradient_reaches_every_parameter() -> None:
         assert param.grad is not None and param.grad.abs().sum() > 0, name
 
 
+def pruned_twin(**config: object) -> tuple[DecisionTransformer, DecisionTransformer]:
+    """The same weights twice (dropout 0): the last block full, and computed at the
+    observation tokens alone."""
+    full = tiny_model(dropout=0.0, **config)
+    pruned = tiny_model(dropout=0.0, prune_last_block=True, **config)
+    pruned.load_state_dict(full.state_dict())
+    return full, pruned
+
+
+def test_pruned_last_block_is_the_same_function() -> None:
+    full, pruned = pruned_twin()
+    batch = windows()
+    torch.testing.assert_close(pruned(batch), full(batch))
+    torch.testing.assert_close(pruned(batch, last_only=True), full(batch)[:, -1:])
+    padded = dict(batch, mask=torch.arange(K).expand(3, K) >= 2)
+    torch.testing.assert_close(pruned(padded), full(padded))
+    torch.testing.assert_close(pruned(padded, last_only=True), full(padded)[:, -1:])
+    assert full(batch, last_only=True).shape == (3, 1, 7)
+
+
+def test_pruned_last_block_has_the_same_gradients() -> None:
+    full, pruned = pruned_twin(n_layer=3)
+    batch = dict(windows(batch=4, seed=3), mask=torch.arange(K).expand(4, K) >= 1)
+    for model in (full, pruned):
+        logits = model.train()(batch)[batch["mask"]]
+        torch.nn.functional.cross_entropy(logits, batch["action"][batch["mask"]]).backward()
+    grads = {name: param.grad for name, param in pruned.named_parameters()}
+    for name, param in full.named_parameters():
+        torch.testing.assert_close(grads[name], param.grad, msg=name)
+
+
 def test_encoders_can_be_turned_off() -> None:
     only_target = ObservationConfig(rgb=None, depth=None, target_class=False)
     model = tiny_model(n_layer=1, observation=only_target)

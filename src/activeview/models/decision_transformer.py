@@ -33,6 +33,12 @@ class DTConfig:
     rate); ``attention_dropout`` sets the attention weights' own rate (minGPT's ``attn_pdrop``,
     which the DT's reference code keeps apart), null = ``dropout``. At 0 attention may take
     ``scaled_dot_product_attention``'s fused kernels; with dropout it takes the unfused path.
+
+    ``prune_last_block``: True computes the last block's queries, attention output and MLP at
+    the observation tokens alone, the only ones whose outputs are read (keys and values still
+    come from every token); a rollout's forward (``last_only``) computes the last step's alone.
+    The same function with about a sixth fewer FLOPs per update at the defaults; off by
+    default because its dropout draws, and so a fit's numbers, differ from earlier runs'.
     """
 
     context: int = 10
@@ -43,6 +49,7 @@ class DTConfig:
     dropout: float = 0.1
     attention_dropout: float | None = None
     action_tokens: bool = True
+    prune_last_block: bool = False
 
     def __post_init__(self) -> None:
         for name in ("context", "horizon", "n_layer", "n_head", "n_embd"):
@@ -78,10 +85,17 @@ class CausalSelfAttention(nn.Module):
         self.proj = nn.Linear(config.n_embd, config.n_embd)
         self.resid_dropout = nn.Dropout(config.dropout)
 
-    def forward(self, x: Tensor, attn_mask: Tensor | None) -> Tensor:
+    def forward(self, x: Tensor, attn_mask: Tensor | None, queries: slice | None = None) -> Tensor:
+        """Outputs at every token, or at the tokens ``queries`` selects (then ``attn_mask``
+        holds those queries' rows and may not be None)."""
         batch, tokens, width = x.shape
-        q, k, v = self.qkv(x).split(width, dim=2)
-        q, k, v = (t.view(batch, tokens, self.n_head, -1).transpose(1, 2) for t in (q, k, v))
+        if queries is None:
+            q, k, v = self.qkv(x).split(width, dim=2)
+        else:
+            weight, bias = self.qkv.weight, self.qkv.bias
+            q = F.linear(x[:, queries], weight[:width], bias[:width])
+            k, v = F.linear(x, weight[width:], bias[width:]).split(width, dim=2)
+        q, k, v = (t.view(batch, t.shape[1], self.n_head, -1).transpose(1, 2) for t in (q, k, v))
         y = F.scaled_dot_product_attention(
             q,
             k,
@@ -90,7 +104,7 @@ class CausalSelfAttention(nn.Module):
             dropout_p=self.attention_dropout if self.training else 0.0,
             is_causal=attn_mask is None,
         )
-        y = y.transpose(1, 2).contiguous().view(batch, tokens, width)
+        y = y.transpose(1, 2).contiguous().view(batch, q.shape[2], width)
         return self.resid_dropout(self.proj(y))
 
 
@@ -116,8 +130,10 @@ class Block(nn.Module):
         self.ln_2 = nn.LayerNorm(config.n_embd)
         self.mlp = MLP(config)
 
-    def forward(self, x: Tensor, attn_mask: Tensor | None) -> Tensor:
-        x = x + self.attn(self.ln_1(x), attn_mask)
+    def forward(self, x: Tensor, attn_mask: Tensor | None, queries: slice | None = None) -> Tensor:
+        """The block at every token, or at the tokens ``queries`` selects (see the attention)."""
+        attended = self.attn(self.ln_1(x), attn_mask, queries)
+        x = (x if queries is None else x[:, queries]) + attended
         return x + self.mlp(self.ln_2(x))
 
 
@@ -179,7 +195,8 @@ class DecisionTransformer(nn.Module):
         """(N, n_embd) observation tokens of N single steps (the observation keys, (N,...))."""
         return self.observation(observation)
 
-    def forward(self, batch: Mapping[str, Tensor]) -> Tensor:
+    def forward(self, batch: Mapping[str, Tensor], last_only: bool = False) -> Tensor:
+        """(B, K, n_actions) logits, or (B, 1, n_actions) of the last step if ``last_only``."""
         encoded = "observation" in batch
         require_keys(batch, STEP_KEYS + (() if encoded else self.observation.config.keys))
         rtg = batch["rtg"]
@@ -208,9 +225,20 @@ class DecisionTransformer(nn.Module):
         x = tokens.reshape(n_batch, TOKENS_PER_STEP * steps, self.config.n_embd)
         x = self.drop(self.ln_embed(x))
         attn_mask = None if mask is None else attention_mask(mask)
-        for block in self.blocks:
+        if not self.config.prune_last_block:
+            for block in self.blocks:
+                x = block(x, attn_mask)
+            logits = self.head(self.ln_f(x[:, 1::TOKENS_PER_STEP]))
+            return logits[:, -1:] if last_only else logits
+        for block in self.blocks[:-1]:
             x = block(x, attn_mask)
-        return self.head(self.ln_f(x[:, 1::TOKENS_PER_STEP]))
+        first = TOKENS_PER_STEP * (steps - 1) + 1 if last_only else 1
+        queries = slice(first, None, TOKENS_PER_STEP)
+        if attn_mask is None:
+            n = x.shape[1]
+            attn_mask = torch.ones(n, n, dtype=torch.bool, device=x.device).tril()
+        x = self.blocks[-1](x, attn_mask[..., queries, :], queries)
+        return self.head(self.ln_f(x))
 
     def _encode_observations(self, batch: Mapping[str, Tensor], mask: Tensor | None) -> Tensor:
         """(B, K, n_embd) observation tokens; zeros at padded steps, which are never encoded."""

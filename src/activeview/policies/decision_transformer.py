@@ -122,7 +122,7 @@ class DecisionTransformerPolicy:
         batch["timestep"] = torch.arange(t - length + 1, t + 1, device=device).expand(
             len(self._rtg), length
         )
-        logits = self.model(batch)[:, -1]
+        logits = self.model(batch, last_only=True)[:, -1]
         action = self._choose(logits.float().cpu())
         self._history["action"][-1] = action.to(device)
         return action.numpy()
