@@ -121,8 +121,14 @@ class PolicyModule(L.LightningModule):
     def on_train_batch_start(self, batch: Any, batch_index: int) -> None:
         # Dropout and sampling of each step depend on the step only: a resumed run repeats
         # them, though Lightning draws from the global RNG at other points when it resumes.
-        seed = np.random.SeedSequence([self.hparams.seed, self.global_rank, self.global_step])
-        torch.manual_seed(int(seed.generate_state(1)[0]))
+        sequence = np.random.SeedSequence([self.hparams.seed, self.global_rank, self.global_step])
+        seed = int(sequence.generate_state(1)[0])
+        if self.device.type == "cpu":
+            # The CPU's generator is the only one a CPU step draws from; torch.manual_seed
+            # seeds every backend too, at about a millisecond per step.
+            torch.default_generator.manual_seed(seed)
+        else:
+            torch.manual_seed(seed)
 
     def on_train_epoch_start(self) -> None:
         datamodule = self.trainer.datamodule
