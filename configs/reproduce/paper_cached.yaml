@@ -45,7 +45,11 @@ overrides:
   cql-sac-offline: {model.init_args.shared_encoder: true}
   cql-sac-online: {model.init_args.shared_encoder: true}
   # The DTs keep dropout 0.1 on embeddings and residual branches but not on the attention
-  # weights (the paper states no dropout), so that attention takes the fused kernels.
-  dt-offline: {model.init_args.dt.attention_dropout: 0.0}
-  dt-online-random: {model.init_args.dt.attention_dropout: 0.0}
-  dt-online-expert: {model.init_args.dt.attention_dropout: 0.0}
+  # weights (the paper states no dropout), so that attention takes the fused kernels, and
+  # compute their last block at the observation tokens alone, the only ones read (the same
+  # function, 3.13 GFLOP per update instead of 3.76).
+  dt-offline: &dt
+    model.init_args.dt.attention_dropout: 0.0
+    model.init_args.dt.prune_last_block: true
+  dt-online-random: *dt
+  dt-online-expert: *dt
