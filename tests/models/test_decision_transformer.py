@@ -221,6 +221,27 @@ def test_pruned_last_block_has_the_same_gradients() -> None:
         torch.testing.assert_close(grads[name], param.grad, msg=name)
 
 
+@pytest.mark.parametrize("action_tokens", [True, False])
+def test_decoding_step_by_step_gives_the_forward_logits(action_tokens: bool) -> None:
+    model = tiny_model(n_layer=3, context=K, action_tokens=action_tokens)
+    batch = windows(first=0)
+    with torch.no_grad():
+        batch["observation"] = model.encode({key: batch.pop(key).flatten(0, 1) for key in OBS_KEYS})
+    batch["observation"] = batch["observation"].view(3, K, -1)
+    cache = model.new_cache()
+    for t in range(K):
+        step = {key: batch[key][:, t] for key in ("observation", "rtg")}
+        if t > 0:
+            step["action"] = batch["action"][:, t - 1]
+        window = {key: value[:, : t + 1] for key, value in batch.items()}
+        torch.testing.assert_close(model.decode(step, t, cache), model(window)[:, -1])
+    assert cache[0].length == 3 * K - 1
+    with pytest.raises(ValueError, match="decode runs steps 0..4"):
+        model.decode(step, K, cache)
+    with pytest.raises(ValueError, match="decode steps in order from a new_cache"):
+        model.decode(step, 2, model.new_cache())
+
+
 def test_encoders_can_be_turned_off() -> None:
     only_target = ObservationConfig(rgb=None, depth=None, target_class=False)
     model = tiny_model(n_layer=1, observation=only_target)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -15,14 +17,14 @@ from activeview.policies.decision_transformer import DecisionTransformerPolicy
 
 T = 10
 K = 3
+OBSERVATION = ObservationConfig(rgb=None, depth=None, target=TargetEncoderConfig(8, 8))
 
 
 @pytest.fixture(scope="module")
 def model() -> DecisionTransformer:
     torch.manual_seed(0)
-    observation = ObservationConfig(rgb=None, depth=None, target=TargetEncoderConfig(8, 8))
     config = DTConfig(context=K, horizon=T, n_layer=1, n_head=2, n_embd=16, dropout=0.0)
-    return DecisionTransformer(config, observation).eval()
+    return DecisionTransformer(config, OBSERVATION).eval()
 
 
 @pytest.fixture
@@ -31,9 +33,9 @@ def batches(model, monkeypatch) -> list[dict[str, torch.Tensor]]:
     seen = []
     forward = model.forward
 
-    def record(batch):
+    def record(batch, **kwargs):
         seen.append({key: value.clone() for key, value in batch.items()})
-        return forward(batch)
+        return forward(batch, **kwargs)
 
     monkeypatch.setattr(model, "forward", record)
     return seen
@@ -107,3 +109,20 @@ def test_a_horizon_beyond_the_model_s_is_refused(scene_bank, model):
 def test_a_negative_temperature_is_refused(model):
     with pytest.raises(ValueError, match="temperature must be >= 0"):
         DecisionTransformerPolicy(model, temperature=-0.5)
+
+
+@pytest.mark.parametrize("target_return", [None, 4.5])
+def test_decoding_with_the_kv_cache_picks_the_same_actions(scene_bank, model, target_return):
+    config = replace(model.config, context=T, n_layer=2)
+    torch.manual_seed(1)
+    windowed = DecisionTransformer(config, OBSERVATION)
+    cached = DecisionTransformer(replace(config, kv_cache=True), OBSERVATION)
+    cached.load_state_dict(windowed.state_dict())
+    calls = []
+    cached.forward = lambda *args, **kwargs: calls.append(args)  # the cache path never calls it
+    policies = [DecisionTransformerPolicy(m.eval(), target_return, 1.0) for m in (windowed, cached)]
+    first, second = (play(scene_bank, policy, seed=3) for policy in policies)
+    np.testing.assert_array_equal(second.action, first.action)
+    np.testing.assert_array_equal(second.reward, first.reward)
+    assert not calls
+    assert len(set(first.action.flatten())) > 1  # sampled: the check saw different actions

@@ -39,6 +39,12 @@ class DTConfig:
     come from every token); a rollout's forward (``last_only``) computes the last step's alone.
     The same function with about a sixth fewer FLOPs per update at the defaults; off by
     default because its dropout draws, and so a fit's numbers, differ from earlier runs'.
+
+    ``kv_cache``: True lets a rollout decode step by step (:meth:`DecisionTransformer.decode`),
+    keeping each token's keys and values instead of recomputing the whole context at every
+    step. Exact while an episode fits in the context (T <= K, the defaults); a longer one
+    slides its window and recomputes. Off by default: the same function, but its matrix
+    products round differently, so earlier evaluations may differ in a rare tied action.
     """
 
     context: int = 10
@@ -50,6 +56,7 @@ class DTConfig:
     attention_dropout: float | None = None
     action_tokens: bool = True
     prune_last_block: bool = False
+    kv_cache: bool = False
 
     def __post_init__(self) -> None:
         for name in ("context", "horizon", "n_layer", "n_head", "n_embd"):
@@ -76,6 +83,25 @@ class DTConfig:
         return self.dropout if self.attention_dropout is None else self.attention_dropout
 
 
+@dataclass
+class LayerCache:
+    """One block's keys and values (B, n_head, S, head_size) of the tokens decoded so far."""
+
+    keys: Tensor | None = None
+    values: Tensor | None = None
+
+    def extend(self, keys: Tensor, values: Tensor) -> tuple[Tensor, Tensor]:
+        """Append the new tokens' keys and values; return all of them."""
+        if self.keys is not None and self.values is not None:
+            keys, values = torch.cat((self.keys, keys), dim=2), torch.cat((self.values, values), 2)
+        self.keys, self.values = keys, values
+        return keys, values
+
+    @property
+    def length(self) -> int:
+        return 0 if self.keys is None else self.keys.shape[2]
+
+
 class CausalSelfAttention(nn.Module):
     def __init__(self, config: DTConfig) -> None:
         super().__init__()
@@ -85,17 +111,26 @@ class CausalSelfAttention(nn.Module):
         self.proj = nn.Linear(config.n_embd, config.n_embd)
         self.resid_dropout = nn.Dropout(config.dropout)
 
-    def forward(self, x: Tensor, attn_mask: Tensor | None, queries: slice | None = None) -> Tensor:
-        """Outputs at every token, or at the tokens ``queries`` selects (then ``attn_mask``
-        holds those queries' rows and may not be None)."""
-        batch, tokens, width = x.shape
+    def forward(
+        self,
+        x: Tensor,
+        attn_mask: Tensor | None,
+        queries: slice | None = None,
+        cache: LayerCache | None = None,
+    ) -> Tensor:
+        """Outputs at every token, or at the tokens ``queries`` selects; with a ``cache``, ``x``
+        holds the new tokens, which also attend to the cached ones. ``attn_mask`` then holds
+        the queries' rows over every key and may not be None."""
+        width = x.shape[2]
         if queries is None:
             q, k, v = self.qkv(x).split(width, dim=2)
         else:
             weight, bias = self.qkv.weight, self.qkv.bias
             q = F.linear(x[:, queries], weight[:width], bias[:width])
             k, v = F.linear(x, weight[width:], bias[width:]).split(width, dim=2)
-        q, k, v = (t.view(batch, t.shape[1], self.n_head, -1).transpose(1, 2) for t in (q, k, v))
+        q, k, v = (t.unflatten(2, (self.n_head, -1)).transpose(1, 2) for t in (q, k, v))
+        if cache is not None:
+            k, v = cache.extend(k, v)
         y = F.scaled_dot_product_attention(
             q,
             k,
@@ -104,7 +139,7 @@ class CausalSelfAttention(nn.Module):
             dropout_p=self.attention_dropout if self.training else 0.0,
             is_causal=attn_mask is None,
         )
-        y = y.transpose(1, 2).contiguous().view(batch, q.shape[2], width)
+        y = y.transpose(1, 2).contiguous().flatten(2)
         return self.resid_dropout(self.proj(y))
 
 
@@ -130,9 +165,15 @@ class Block(nn.Module):
         self.ln_2 = nn.LayerNorm(config.n_embd)
         self.mlp = MLP(config)
 
-    def forward(self, x: Tensor, attn_mask: Tensor | None, queries: slice | None = None) -> Tensor:
+    def forward(
+        self,
+        x: Tensor,
+        attn_mask: Tensor | None,
+        queries: slice | None = None,
+        cache: LayerCache | None = None,
+    ) -> Tensor:
         """The block at every token, or at the tokens ``queries`` selects (see the attention)."""
-        attended = self.attn(self.ln_1(x), attn_mask, queries)
+        attended = self.attn(self.ln_1(x), attn_mask, queries, cache)
         x = (x if queries is None else x[:, queries]) + attended
         return x + self.mlp(self.ln_2(x))
 
@@ -239,6 +280,49 @@ class DecisionTransformer(nn.Module):
             attn_mask = torch.ones(n, n, dtype=torch.bool, device=x.device).tril()
         x = self.blocks[-1](x, attn_mask[..., queries, :], queries)
         return self.head(self.ln_f(x))
+
+    @torch.no_grad()
+    def decode(self, step: Mapping[str, Tensor], t: int, cache: list[LayerCache]) -> Tensor:
+        """(B, n_actions) logits at step ``t`` of episodes decoded from t = 0, no padding.
+
+        ``step`` holds the step's ``observation`` (B, n_embd), encoded, its ``rtg`` (B,) and,
+        for t > 0, ``action`` (B,), the action taken at t - 1. ``cache`` holds one
+        :class:`LayerCache` per block, empty at t = 0, and gains this step's tokens. The
+        logits are :meth:`forward`'s at the last step over steps 0..t, for t < context.
+        """
+        if not 0 <= t < self.config.context:
+            raise ValueError(
+                f"decode runs steps 0..{self.config.context - 1} (the context), got t={t}: "
+                "run forward over the last context steps instead"
+            )
+        if cache[0].length != max(0, TOKENS_PER_STEP * t - 1):
+            raise ValueError(
+                f"decode of step {t} got a cache of {cache[0].length} tokens, not the "
+                f"{max(0, TOKENS_PER_STEP * t - 1)} of steps 0..{t - 1}: decode steps in order "
+                "from a new_cache()"
+            )
+        time = self.embed_timestep.weight
+        rtg = self.embed_rtg(step["rtg"].float()[:, None] / self.config.horizon) + time[t]
+        tokens = [rtg, step["observation"] + time[t]]
+        if t > 0:
+            action = (
+                self.embed_action(step["action"])
+                if self.config.action_tokens
+                else torch.zeros_like(rtg)
+            )
+            tokens.insert(0, action + time[t - 1])
+        x = self.drop(self.ln_embed(torch.stack(tokens, dim=1)))
+        new, total = x.shape[1], cache[0].length + x.shape[1]
+        attn_mask = torch.ones(new, total, dtype=torch.bool, device=x.device).tril(total - new)
+        for block, layer in zip(self.blocks[:-1], cache[:-1], strict=True):
+            x = block(x, attn_mask, cache=layer)
+        # Only the observation token's output is read; the others' keys and values are kept.
+        x = self.blocks[-1](x, attn_mask[-1:], slice(-1, None), cache[-1])
+        return self.head(self.ln_f(x[:, 0]))
+
+    def new_cache(self) -> list[LayerCache]:
+        """An empty :class:`LayerCache` per block, for :meth:`decode`."""
+        return [LayerCache() for _ in self.blocks]
 
     def _encode_observations(self, batch: Mapping[str, Tensor], mask: Tensor | None) -> Tensor:
         """(B, K, n_embd) observation tokens; zeros at padded steps, which are never encoded."""

@@ -13,7 +13,7 @@ import torch
 from activeview.data.bank import SceneBank
 from activeview.data.features import bank_features, cached_name
 from activeview.envs.batched import Info, Observation
-from activeview.models.decision_transformer import DecisionTransformer
+from activeview.models.decision_transformer import DecisionTransformer, LayerCache
 from activeview.policies.base import Seed
 from activeview.utils.errors import ConfigError
 
@@ -77,6 +77,7 @@ class DecisionTransformerPolicy:
         self.target_return = target_return
         self.temperature = temperature
         self._history: dict[str, list[torch.Tensor]] = {}
+        self._cache: list[LayerCache] | None = None
         self._features = FeatureLookup(self.keys)
         self._target_class = torch.zeros(0, dtype=torch.int64)
         self._generator = torch.Generator()
@@ -94,6 +95,9 @@ class DecisionTransformerPolicy:
         self._target_class = torch.from_numpy(bank.target_class(pose, slot).astype(np.int64))
         self._features.reset(bank)
         self._history = {key: [] for key in ("observation", "rtg", "action")}
+        # Decoded step by step where the episode fits in the context (no window slides).
+        fits = horizon <= self.context and self.model.config.kv_cache
+        self._cache = self.model.new_cache() if fits else None
         start = float(horizon if self.target_return is None else self.target_return)
         self._rtg = torch.full((len(pose),), start)
         sequence = np.random.SeedSequence(seed) if isinstance(seed, int) else seed
@@ -117,12 +121,16 @@ class DecisionTransformerPolicy:
         }
         for key, value in step.items():
             self._history[key] = [*self._history[key][-(self.context - 1) :], value]
-        length = len(self._history["rtg"])
-        batch = {key: torch.stack(values, dim=1) for key, values in self._history.items()}
-        batch["timestep"] = torch.arange(t - length + 1, t + 1, device=device).expand(
-            len(self._rtg), length
-        )
-        logits = self.model(batch, last_only=True)[:, -1]
+        if self._cache is not None:
+            previous = self._history["action"][-2] if t > 0 else None
+            logits = self.model.decode(dict(step, action=previous), t, self._cache)
+        else:
+            length = len(self._history["rtg"])
+            batch = {key: torch.stack(values, dim=1) for key, values in self._history.items()}
+            batch["timestep"] = torch.arange(t - length + 1, t + 1, device=device).expand(
+                len(self._rtg), length
+            )
+            logits = self.model(batch, last_only=True)[:, -1]
         action = self._choose(logits.float().cpu())
         self._history["action"][-1] = action.to(device)
         return action.numpy()
