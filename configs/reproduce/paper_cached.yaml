@@ -45,11 +45,13 @@ overrides:
   cql-sac-offline: {model.init_args.shared_encoder: true}
   cql-sac-online: {model.init_args.shared_encoder: true}
   # The DTs keep dropout 0.1 on embeddings and residual branches but not on the attention
-  # weights (the paper states no dropout), so that attention takes the fused kernels, and
+  # weights (the paper states no dropout), so that attention takes the fused kernels. They
   # compute their last block at the observation tokens alone, the only ones read (the same
-  # function, 3.13 GFLOP per update instead of 3.76).
+  # function, 3.13 GFLOP per update instead of 3.76), and their rollouts keep each token's
+  # keys and values instead of recomputing the context at every step (the same actions).
   dt-offline: &dt
     model.init_args.dt.attention_dropout: 0.0
     model.init_args.dt.prune_last_block: true
+    model.init_args.dt.kv_cache: true
   dt-online-random: *dt
   dt-online-expert: *dt

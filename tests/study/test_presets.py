@@ -83,10 +83,12 @@ def test_the_cached_preset_plans_cached_runs_and_narrows_by_category_and_seed(da
     shared = ("--model.init_args.shared_encoder", "true")
     fused = ("--model.init_args.dt.attention_dropout", "0.0")
     pruned = ("--model.init_args.dt.prune_last_block", "true")
+    cached = ("--model.init_args.dt.kv_cache", "true")
     for run in trained:
         pairs = set(zip(run.args[::2], run.args[1::2], strict=True))
         assert (shared in pairs) is ("sac" in run.method)
-        assert (fused in pairs) is (pruned in pairs) is run.method.startswith("dt-")
+        is_dt = run.method.startswith("dt-")
+        assert (fused in pairs) is (pruned in pairs) is (cached in pairs) is is_dt
 
 
 class RecordingLauncher:
