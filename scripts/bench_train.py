@@ -59,6 +59,7 @@ from activeview.envs import BatchedEnv
 from activeview.evaluation.rollout import rollout
 from activeview.models.decision_transformer import DTConfig
 from activeview.models.encoders import ImageEncoderConfig, ObservationConfig
+from activeview.policies.base import Policy
 from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.precision import native_cpu_bf16, resolve_precision
 from activeview.world.catalog import N_ACTIONS, OBJECT_CLASSES
@@ -200,19 +201,29 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
         max_depth=model.max_depth,
         images=model.images,
     )
-    ids = data.train_episode_ids[:episodes]
     model.eval()
-    t0 = time.perf_counter()
-    with torch.no_grad():
-        rollout(model.policy(temperature=1.0), env, ids, 0)
-    rollout_time = time.perf_counter() - t0
+    rollout_time = timed_rollout(
+        model.policy(temperature=1.0), env, data.train_episode_ids[:episodes]
+    )
     epoch = data.steps_per_epoch * step_time
     print(
         f"rollout of {episodes} episodes: {rollout_time * 1e3:.0f} ms; online epoch of "
         f"{data.steps_per_epoch} steps {epoch:.1f} s -> rollouts "
         f"{rollout_time / (epoch + rollout_time):.1%} of the online stage"
     )
+    # Validation and evaluation play batches of this size with the greedy policy.
+    batch = data.val_batch_size
+    evaluation = timed_rollout(model.policy(), env, data.train_episode_ids[:batch])
+    print(f"evaluation batch of {batch} episodes (greedy): {evaluation * 1e3:.0f} ms")
     return 0
+
+
+def timed_rollout(policy: Policy, env: BatchedEnv, ids: np.ndarray) -> float:
+    """Seconds of one rollout of ``policy`` over the episodes ``ids``."""
+    started = time.perf_counter()
+    with torch.no_grad():
+        rollout(policy, env, ids, 0)
+    return time.perf_counter() - started
 
 
 def update_step(
