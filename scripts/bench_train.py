@@ -26,7 +26,8 @@ repeats. Each ``--variant`` adds an activeview contestant with its own settings:
 ``NAMED_VARIANTS`` or LABEL=JSON, a JSON object of ``precision`` (Lightning's
 trainer.precision), ``observation`` (ObservationConfig fields; ``rgb``/``depth`` dicts of
 ImageEncoderConfig fields), ``channels_last``, ``compile``, ``threads`` (``--threads`` sets
-every contestant's) and ``dropout`` (the transformer's, 0.1 as d3rlpy's). The last line is
+every contestant's), ``dropout`` (the transformer's, 0.1 as d3rlpy's) and
+``prune_last_block`` (the DT's last block at the observation tokens alone). The last line is
 ``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the defaults. Each
 contestant's floating-point operations per update are counted as ``--config`` counts them; a
 variant's line gives beside its ratio the one its work would allow at d3rlpy's own GFLOP/s
@@ -290,6 +291,7 @@ class Variant:
     compile: bool = False
     threads: int | None = None
     dropout: float = DTConfig.dropout
+    prune_last_block: bool = DTConfig.prune_last_block
 
 
 FAST_ENCODER = {"stem_stride": 4, "channels": [16, 32, 64]}
@@ -297,6 +299,10 @@ FAST_ENCODER = {"stem_stride": 4, "channels": [16, 32, 64]}
 NAMED_VARIANTS = {
     "fast-encoders": {
         "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER}
+    },
+    "fast-encoders-pruned": {
+        "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER},
+        "prune_last_block": True,
     },
     "fast-encoders-bf16": {
         "precision": "bf16-mixed",
@@ -399,6 +405,7 @@ def activeview_contestant(
         n_head=4,
         n_embd=128,
         dropout=variant.dropout,
+        prune_last_block=variant.prune_last_block,
     )
     module = DecisionTransformerModule(dt=dt, observation=variant.observation)
     module.log_dict = lambda *args, **kwargs: None  # no trainer to log to

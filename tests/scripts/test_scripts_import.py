@@ -90,6 +90,9 @@ def test_every_named_anchor_variant_parses_and_no_images_has_no_image_encoder(mo
     bench = load(script, monkeypatch)
     variants = dict(bench.parse_variant(name) for name in bench.NAMED_VARIANTS)
     assert variants["fast-encoders"].observation.fuse_rgbd
+    pruned = variants["fast-encoders-pruned"]
+    assert pruned.prune_last_block and not variants["fast-encoders"].prune_last_block
+    assert pruned.observation == variants["fast-encoders"].observation
     bare = variants["no-images"].observation
     assert bare.rgb is None and bare.depth is None and bare.target is not None
     with pytest.raises(SystemExit, match="--variant absent: use LABEL=JSON"):
