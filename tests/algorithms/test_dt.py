@@ -120,8 +120,8 @@ def test_a_nan_loss_stops_the_run_naming_the_step_and_keeps_the_last_checkpoint(
     forward = DecisionTransformer.forward
     steps = {"trained": 0}
 
-    def nan_from_epoch_1(self, batch):
-        logits = forward(self, batch)
+    def nan_from_epoch_1(self, batch, **kwargs):
+        logits = forward(self, batch, **kwargs)
         if not self.training:
             return logits  # validation and rollouts run in eval mode
         steps["trained"] += 1
