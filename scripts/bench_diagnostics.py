@@ -26,7 +26,6 @@ import torch
 from activeview.cli.fit import ActiveViewCLI
 from activeview.envs import BatchedEnv
 from activeview.evaluation.rollout import rollout, rollout_batches
-from activeview.training.buffer import trajectory_weights
 from activeview.training.datamodule import TrajectoryDataModule
 from activeview.training.diagnostics import ValidationReference, module_rtg_curve, sampler_metrics
 
@@ -107,9 +106,7 @@ def main() -> int:
 
         def per_validation() -> None:
             trajectories = data.buffer.trajectories
-            weights = trajectory_weights(
-                trajectories.reward, data.sampler, data.variance_floor, data.return_temperature
-            )
+            weights = data.window_spec.weights(trajectories)
             sampler_metrics(trajectories, weights)
             reference.metrics(val, val_rollouts(reference.train_ids)())
 

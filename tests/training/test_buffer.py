@@ -110,6 +110,30 @@ def test_return_weights_are_a_softmax_of_episode_returns_at_the_temperature():
     np.testing.assert_allclose(huge, [0, 1, 0], atol=1e-12)
 
 
+def test_top_weights_are_uniform_over_the_best_returns_and_keep_ties():
+    reward = np.array([[0.0, 3.0], [1.0, 0.0], [2.0, 2.0], [0.0, 0.0], [1.0, 1.0]])
+    # returns 3, 1, 4, 0, 2: the best 40 % of 5 is 2 trajectories
+    np.testing.assert_allclose(
+        trajectory_weights(reward, "top", 0.0, top_fraction=0.4), [0.5, 0, 0.5, 0, 0]
+    )
+    # a fraction of 0.3 keeps ceil(1.5) = 2; 0.07 * 100 keeps 7, though it is 7.000...1 in floats
+    np.testing.assert_allclose(
+        trajectory_weights(reward, "top", 0.0, top_fraction=0.3), [0.5, 0, 0.5, 0, 0]
+    )
+    hundred = np.arange(100.0)[:, None]
+    np.testing.assert_allclose(
+        trajectory_weights(hundred, "top", 0.0, top_fraction=0.07),
+        np.r_[np.zeros(93), np.full(7, 1 / 7)],
+    )
+    tied = np.array([[1.0], [1.0], [1.0], [0.0]])
+    np.testing.assert_allclose(
+        trajectory_weights(tied, "top", 0.0, top_fraction=0.25), [1 / 3, 1 / 3, 1 / 3, 0]
+    )
+    np.testing.assert_allclose(
+        trajectory_weights(reward, "top", 0.0, top_fraction=1.0), np.full(5, 0.2)
+    )
+
+
 def test_sampler_errors_name_the_config_key():
     with pytest.raises(ValueError, match="unknown data.sampler 'rank'"):
         trajectory_weights(REWARD, "rank", 0.05)
@@ -119,6 +143,9 @@ def test_sampler_errors_name_the_config_key():
         trajectory_weights(np.zeros((0, 4)), "variance", 0.05)
     with pytest.raises(ValueError, match="data.return_temperature must be positive"):
         trajectory_weights(REWARD, "return", 0.05, 0.0)
+    for fraction in (0.0, 1.5):
+        with pytest.raises(ValueError, match=r"data.top_fraction must lie in \(0, 1\]"):
+            trajectory_weights(REWARD, "top", 0.05, top_fraction=fraction)
 
 
 def test_fifo_evicts_the_oldest_trajectories_first():

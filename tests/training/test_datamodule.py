@@ -81,6 +81,7 @@ def same_batches(a, b) -> bool:
         ({"behaviour": "human"}, "unknown data.behaviour 'human'"),
         ({"categories": ["garage"]}, "data.categories: unknown category 'garage'"),
         ({"variance_floor": -1.0}, "data.variance_floor must be non-negative"),
+        ({"sampler": "top", "top_fraction": 0.0}, r"data.top_fraction must lie in \(0, 1\]"),
         ({"max_depth": 0.0}, "data.max_depth must be positive"),
         ({"teacher": "expert"}, "unknown data.teacher 'expert'"),
         ({"behaviour": {"oracle": 0.5, "human": 0.5}}, "unknown data.behaviour 'human'"),

@@ -7,6 +7,7 @@ Training draws trajectories with probability proportional to the variance of the
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
@@ -16,7 +17,7 @@ from activeview.data.bank import SceneBank
 from activeview.evaluation.rollout import Rollout
 from activeview.world.catalog import N_ACTIONS
 
-SAMPLERS = ("variance", "length", "uniform", "return")
+SAMPLERS = ("variance", "length", "uniform", "return", "top")
 
 _DTYPES = {
     "episode": np.int64,
@@ -137,7 +138,11 @@ class Trajectories:
 
 
 def trajectory_weights(
-    reward: np.ndarray, scheme: str, floor: float, temperature: float = 1.0
+    reward: np.ndarray,
+    scheme: str,
+    floor: float,
+    temperature: float = 1.0,
+    top_fraction: float = 0.1,
 ) -> np.ndarray:
     """(N,) probabilities of drawing each trajectory of ``reward`` (N, T); they sum to 1.
 
@@ -146,6 +151,9 @@ def trajectory_weights(
     uniform weights. ``"length"`` (the original DT): ``p_i ∝ T_i``, which for the fixed-length
     trajectories here equals ``"uniform"``. ``"return"`` (not in the paper): ``p_i ∝
     exp(R_i / temperature)`` of the episode returns R, which favours the best trajectories.
+    ``"top"`` (filtered behaviour cloning, %BC: Chen et al. 2021, Emmons et al. 2022): uniform
+    over the ``ceil(top_fraction * N)`` highest returns, every trajectory tied with the last
+    of them included, and 0 for the rest.
     """
     if scheme not in SAMPLERS:
         raise ValueError(f"unknown data.sampler {scheme!r}: expected one of {', '.join(SAMPLERS)}")
@@ -153,6 +161,8 @@ def trajectory_weights(
         raise ValueError(f"data.variance_floor must be non-negative, got {floor}")
     if not temperature > 0:
         raise ValueError(f"data.return_temperature must be positive, got {temperature}")
+    if not 0 < top_fraction <= 1:
+        raise ValueError(f"data.top_fraction must lie in (0, 1], got {top_fraction}")
     if reward.ndim != 2 or reward.shape[0] == 0:
         raise ValueError(f"expected rewards of shape (N>=1, T), got {reward.shape}")
     if scheme == "variance":
@@ -161,6 +171,10 @@ def trajectory_weights(
     elif scheme == "return":
         returns = reward.sum(axis=1, dtype=np.float64)
         weight = np.exp((returns - returns.max()) / temperature)  # shifted: no overflow
+    elif scheme == "top":
+        returns = reward.sum(axis=1, dtype=np.float64)
+        kept = math.ceil(round(top_fraction * len(returns), 6))  # 0.07 * 100 is 7.000...1
+        weight = (returns >= np.partition(returns, -kept)[-kept]).astype(np.float64)
     else:  # every trajectory has T steps
         weight = np.full(reward.shape[0], float(reward.shape[1]))
     total = weight.sum()

@@ -67,11 +67,22 @@ class WindowSpec:
     sampler: str
     variance_floor: float
     return_temperature: float
+    top_fraction: float
     batch_size: int
     context: int
     window_starts: str
     keys: tuple[str, ...]
     max_depth: float
+
+    def weights(self, trajectories: Trajectories) -> np.ndarray:
+        """(N,) probabilities of drawing each of ``trajectories`` (:func:`trajectory_weights`)."""
+        return trajectory_weights(
+            trajectories.reward,
+            self.sampler,
+            self.variance_floor,
+            self.return_temperature,
+            self.top_fraction,
+        )
 
 
 class WindowStream(IterableDataset):
@@ -111,9 +122,7 @@ class WindowStream(IterableDataset):
             trajectories = self.buffer.trajectories
             if trajectories is not weighed:
                 spec = self.spec
-                weights = trajectory_weights(
-                    trajectories.reward, spec.sampler, spec.variance_floor, spec.return_temperature
-                )
+                weights = spec.weights(trajectories)
                 weighed = trajectories
             yield self.draw(rng, trajectories, weights)
 
@@ -209,11 +218,14 @@ class TrajectoryDataModule(L.LightningDataModule):
         steps_per_epoch: training batches per epoch (default 100).
         sampler: how trajectories are drawn: ``variance`` (default, the paper), ``length``
             (the original DT; uniform for fixed-length trajectories), ``uniform`` or
-            ``return`` (beyond the paper: ``p ∝ exp(return / return_temperature)``).
+            ``return`` (beyond the paper: ``p ∝ exp(return / return_temperature)``) or ``top``
+            (beyond the paper, filtered behaviour cloning: uniform over the best
+            ``top_fraction`` of the buffer's returns, the rest never drawn).
         variance_floor: with ``variance``, added to every weight as a fraction of the mean
             variance, so flat trajectories stay reachable (default 0.05; 0 = the paper's rule).
         return_temperature: with ``return``, how sharply the best returns are favoured
             (default 1.0, in units of episode reward).
+        top_fraction: with ``top``, the share of the buffer drawn from (default 0.1, %BC's 10 %).
         window_starts: ``full`` (default: windows of K real steps) or ``all`` (the original
             DT: any start, windows past the horizon truncated and left-padded).
         context: steps per window, K (default 10).
@@ -259,6 +271,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         sampler: str = "variance",
         variance_floor: float = 0.05,
         return_temperature: float = 1.0,
+        top_fraction: float = 0.1,
         window_starts: str = "full",
         context: int = 10,
         horizon: int = 10,
@@ -283,6 +296,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.sampler = sampler
         self.variance_floor = variance_floor
         self.return_temperature = return_temperature
+        self.top_fraction = top_fraction
         self.window_starts = window_starts
         self.context = context
         self.horizon = horizon
@@ -381,17 +395,23 @@ class TrajectoryDataModule(L.LightningDataModule):
         ]
         return functools.reduce(Trajectories.concat, parts)
 
-    def train_dataloader(self) -> DataLoader:
-        spec = WindowSpec(
+    @property
+    def window_spec(self) -> WindowSpec:
+        """How training batches are drawn from the buffer (its ``weights`` for diagnostics)."""
+        return WindowSpec(
             sampler=self.sampler,
             variance_floor=self.variance_floor,
             return_temperature=self.return_temperature,
+            top_fraction=self.top_fraction,
             batch_size=self.batch_size,
             context=self.context,
             window_starts=self.window_starts,
             keys=self.keys,
             max_depth=self.max_depth,
         )
+
+    def train_dataloader(self) -> DataLoader:
+        spec = self.window_spec
         args = (self._bank(), self.buffer, self.steps_per_epoch, spec, self.seed, self._position)
         stream = STREAMS[self.batch_kind](*args, teacher=self.oracle_teacher)
         return DataLoader(stream, batch_size=None, num_workers=0)
@@ -481,6 +501,8 @@ class TrajectoryDataModule(L.LightningDataModule):
             raise ValueError(
                 f"data.return_temperature must be positive, got {self.return_temperature}"
             )
+        if not 0 < self.top_fraction <= 1:
+            raise ValueError(f"data.top_fraction must lie in (0, 1], got {self.top_fraction}")
         check_window_starts(self.window_starts)
         if self.context > self.horizon:
             raise ValueError(

@@ -27,7 +27,6 @@ from activeview.evaluation.report import EvaluationReport, summarize
 from activeview.evaluation.rollout import Rollout, rollout, rollout_batches
 from activeview.models.encoders import ObservationConfig
 from activeview.policies.base import Policy
-from activeview.training.buffer import trajectory_weights
 from activeview.training.checkpoints import write_meta
 from activeview.training.diagnostics import (
     ValidationReference,
@@ -133,12 +132,7 @@ class PolicyModule(L.LightningModule):
     def on_train_epoch_start(self) -> None:
         datamodule = self.trainer.datamodule
         trajectories = datamodule.buffer.trajectories
-        weights = trajectory_weights(
-            trajectories.reward,
-            datamodule.sampler,
-            datamodule.variance_floor,
-            datamodule.return_temperature,
-        )
+        weights = datamodule.window_spec.weights(trajectories)
         self.log_dict(sampler_metrics(trajectories, weights))
         self.log_dict(coverage_metrics(trajectories, datamodule.bank))
 
