@@ -98,6 +98,16 @@ def test_config_errors_are_raised_at_construction(overrides, message, tmp_path):
         TrajectoryDataModule(dataset=str(tmp_path / "absent"), **overrides)
 
 
+def test_the_window_spec_weighs_trajectories_with_every_sampler_key(tmp_path):
+    returns = np.arange(8.0)  # one step each: the best quarter is the last two
+    trajectories = SimpleNamespace(reward=returns[:, None])
+    data = TrajectoryDataModule(dataset=str(tmp_path), sampler="top", top_fraction=0.25)
+    np.testing.assert_allclose(data.window_spec.weights(trajectories), np.r_[np.zeros(6), 0.5, 0.5])
+    data = TrajectoryDataModule(dataset=str(tmp_path), sampler="return", return_temperature=0.5)
+    expected = np.exp(returns / 0.5) / np.exp(returns / 0.5).sum()
+    np.testing.assert_allclose(data.window_spec.weights(trajectories), expected)
+
+
 def test_constructor_arguments_are_config_keys():
     parser = ArgumentParser()
     parser.add_class_arguments(TrajectoryDataModule, "data")
