@@ -106,7 +106,7 @@ def main() -> int:
 
         def per_validation() -> None:
             trajectories = data.buffer.trajectories
-            weights = data.window_spec.weights(trajectories)
+            weights = data.window_spec.weights(trajectories, data.bank.pose_plan)
             sampler_metrics(trajectories, weights)
             reference.metrics(val, val_rollouts(reference.train_ids)())
 

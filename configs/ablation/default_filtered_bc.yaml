@@ -7,6 +7,7 @@
 # `data.sampler: top` draws windows uniformly from the best `data.top_fraction` of the buffer's
 # returns (ties with the last kept), offline and online alike: online it imitates the best of
 # its own rollouts (the FIFO buffer's top share), with no return to steer by beyond the DT's.
+# `data.top_within: plan` filters within each floor plan instead (the control for plan coverage).
 dataset: data/default
 experiment: default-filtered-bc
 workers: 2
@@ -27,3 +28,11 @@ levers:
     config: configs/experiment/quickstart_cached.yaml
     overrides: {data.sampler: top, data.top_fraction: 0.25}
     note: uniform over the best 25 % of the buffer's returns
+  filtered-bc-10-per-plan:
+    config: configs/experiment/quickstart_cached.yaml
+    overrides: {data.sampler: top, data.top_fraction: 0.1, data.top_within: plan}
+    note: the best 10 % of each floor plan's trajectories, so that every training plan stays
+  filtered-bc-25-per-plan:
+    config: configs/experiment/quickstart_cached.yaml
+    overrides: {data.sampler: top, data.top_fraction: 0.25, data.top_within: plan}
+    note: the best 25 % of each floor plan's trajectories

@@ -134,6 +134,15 @@ def test_top_weights_are_uniform_over_the_best_returns_and_keep_ties():
     )
 
 
+def test_top_weights_within_groups_keep_the_best_share_of_every_group():
+    reward = np.array([[5.0], [1.0], [2.0], [0.0], [9.0], [3.0]])
+    groups = np.array([7, 3, 7, 3, 5, 7])  # sizes 3, 2, 1: half keeps 2, 1 and 1
+    weights = trajectory_weights(reward, "top", 0.0, top_fraction=0.5, groups=groups)
+    np.testing.assert_allclose(weights, np.array([1, 1, 0, 0, 1, 1]) / 4)
+    with pytest.raises(ValueError, match="one group per trajectory"):
+        trajectory_weights(reward, "top", 0.0, top_fraction=0.5, groups=groups[:3])
+
+
 def test_sampler_errors_name_the_config_key():
     with pytest.raises(ValueError, match="unknown data.sampler 'rank'"):
         trajectory_weights(REWARD, "rank", 0.05)

@@ -82,6 +82,7 @@ def same_batches(a, b) -> bool:
         ({"categories": ["garage"]}, "data.categories: unknown category 'garage'"),
         ({"variance_floor": -1.0}, "data.variance_floor must be non-negative"),
         ({"sampler": "top", "top_fraction": 0.0}, r"data.top_fraction must lie in \(0, 1\]"),
+        ({"top_within": "room"}, "unknown data.top_within 'room': expected one of buffer, plan"),
         ({"max_depth": 0.0}, "data.max_depth must be positive"),
         ({"teacher": "expert"}, "unknown data.teacher 'expert'"),
         ({"behaviour": {"oracle": 0.5, "human": 0.5}}, "unknown data.behaviour 'human'"),
@@ -100,12 +101,21 @@ def test_config_errors_are_raised_at_construction(overrides, message, tmp_path):
 
 def test_the_window_spec_weighs_trajectories_with_every_sampler_key(tmp_path):
     returns = np.arange(8.0)  # one step each: the best quarter is the last two
-    trajectories = SimpleNamespace(reward=returns[:, None])
+    pose_plan = np.array([0, 0, 0, 0, 0, 0, 1, 1])  # the two best start in plan 1
+    starts = np.arange(8)[:, None]
+    trajectories = SimpleNamespace(reward=returns[:, None], pose=starts)
     data = TrajectoryDataModule(dataset=str(tmp_path), sampler="top", top_fraction=0.25)
-    np.testing.assert_allclose(data.window_spec.weights(trajectories), np.r_[np.zeros(6), 0.5, 0.5])
+    expected = np.r_[np.zeros(6), 0.5, 0.5]
+    np.testing.assert_allclose(data.window_spec.weights(trajectories, pose_plan), expected)
+    data = TrajectoryDataModule(
+        dataset=str(tmp_path), sampler="top", top_fraction=0.25, top_within="plan"
+    )
+    # plan 0 keeps ceil(1.5) = 2 of its six, plan 1 ceil(0.5) = 1 of its two
+    expected = np.r_[np.zeros(4), 1, 1, 0, 1] / 3
+    np.testing.assert_allclose(data.window_spec.weights(trajectories, pose_plan), expected)
     data = TrajectoryDataModule(dataset=str(tmp_path), sampler="return", return_temperature=0.5)
     expected = np.exp(returns / 0.5) / np.exp(returns / 0.5).sum()
-    np.testing.assert_allclose(data.window_spec.weights(trajectories), expected)
+    np.testing.assert_allclose(data.window_spec.weights(trajectories, pose_plan), expected)
 
 
 def test_constructor_arguments_are_config_keys():

@@ -7,7 +7,6 @@ Training draws trajectories with probability proportional to the variance of the
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
@@ -143,6 +142,7 @@ def trajectory_weights(
     floor: float,
     temperature: float = 1.0,
     top_fraction: float = 0.1,
+    groups: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N,) probabilities of drawing each trajectory of ``reward`` (N, T); they sum to 1.
 
@@ -153,7 +153,8 @@ def trajectory_weights(
     exp(R_i / temperature)`` of the episode returns R, which favours the best trajectories.
     ``"top"`` (filtered behaviour cloning, %BC: Chen et al. 2021, Emmons et al. 2022): uniform
     over the ``ceil(top_fraction * N)`` highest returns, every trajectory tied with the last
-    of them included, and 0 for the rest.
+    of them included, and 0 for the rest; with ``groups`` (N,) (e.g. each trajectory's floor
+    plan) the best share of each group instead, so that every group keeps trajectories.
     """
     if scheme not in SAMPLERS:
         raise ValueError(f"unknown data.sampler {scheme!r}: expected one of {', '.join(SAMPLERS)}")
@@ -173,14 +174,28 @@ def trajectory_weights(
         weight = np.exp((returns - returns.max()) / temperature)  # shifted: no overflow
     elif scheme == "top":
         returns = reward.sum(axis=1, dtype=np.float64)
-        kept = math.ceil(round(top_fraction * len(returns), 6))  # 0.07 * 100 is 7.000...1
-        weight = (returns >= np.partition(returns, -kept)[-kept]).astype(np.float64)
+        weight = top_share(returns, top_fraction, groups).astype(np.float64)
     else:  # every trajectory has T steps
         weight = np.full(reward.shape[0], float(reward.shape[1]))
     total = weight.sum()
     if total <= 0:
         return np.full(reward.shape[0], 1.0 / reward.shape[0])
     return weight / total
+
+
+def top_share(returns: np.ndarray, fraction: float, groups: np.ndarray | None) -> np.ndarray:
+    """(N,) bool: within each group (all one group when ``groups`` is None), the
+    ``ceil(fraction * size)`` highest ``returns`` and every return tied with the last of them."""
+    groups = np.zeros(len(returns), dtype=np.int64) if groups is None else np.asarray(groups)
+    if groups.shape != returns.shape:
+        raise ValueError(f"expected one group per trajectory ({returns.shape}), got {groups.shape}")
+    order = np.lexsort((-returns, groups))  # by group, then best return first
+    sorted_groups = groups[order]
+    first = np.flatnonzero(np.r_[True, sorted_groups[1:] != sorted_groups[:-1]])
+    sizes = np.diff(np.r_[first, len(order)])
+    kept = np.ceil(np.round(fraction * sizes, 6)).astype(np.int64)  # 0.07 * 100 is 7.000...1
+    threshold = returns[order[first + kept - 1]]
+    return returns >= threshold[np.searchsorted(sorted_groups[first], groups)]
 
 
 def effective_sample_size(weights: np.ndarray) -> float:

@@ -60,6 +60,9 @@ logger = logging.getLogger(__name__)
 # or whole episodes (REINFORCE). The model chooses; fit links data.batch_kind to it.
 
 
+TOP_WITHIN = ("buffer", "plan")
+
+
 @dataclass(frozen=True)
 class WindowSpec:
     """How training windows are drawn and gathered (the ``data.*`` keys of the same names)."""
@@ -68,20 +71,24 @@ class WindowSpec:
     variance_floor: float
     return_temperature: float
     top_fraction: float
+    top_within: str
     batch_size: int
     context: int
     window_starts: str
     keys: tuple[str, ...]
     max_depth: float
 
-    def weights(self, trajectories: Trajectories) -> np.ndarray:
-        """(N,) probabilities of drawing each of ``trajectories`` (:func:`trajectory_weights`)."""
+    def weights(self, trajectories: Trajectories, pose_plan: np.ndarray) -> np.ndarray:
+        """(N,) probabilities of drawing each of ``trajectories`` (:func:`trajectory_weights`);
+        ``pose_plan`` (the bank's) gives each start's floor plan for ``top_within: plan``."""
+        plans = pose_plan[trajectories.pose[:, 0]] if self.top_within == "plan" else None
         return trajectory_weights(
             trajectories.reward,
             self.sampler,
             self.variance_floor,
             self.return_temperature,
             self.top_fraction,
+            plans,
         )
 
 
@@ -122,7 +129,7 @@ class WindowStream(IterableDataset):
             trajectories = self.buffer.trajectories
             if trajectories is not weighed:
                 spec = self.spec
-                weights = spec.weights(trajectories)
+                weights = spec.weights(trajectories, self.bank.pose_plan)
                 weighed = trajectories
             yield self.draw(rng, trajectories, weights)
 
@@ -226,6 +233,8 @@ class TrajectoryDataModule(L.LightningDataModule):
         return_temperature: with ``return``, how sharply the best returns are favoured
             (default 1.0, in units of episode reward).
         top_fraction: with ``top``, the share of the buffer drawn from (default 0.1, %BC's 10 %).
+        top_within: with ``top``, ``buffer`` (default: the best share of the whole buffer) or
+            ``plan`` (the best share of each floor plan's trajectories, so every plan stays).
         window_starts: ``full`` (default: windows of K real steps) or ``all`` (the original
             DT: any start, windows past the horizon truncated and left-padded).
         context: steps per window, K (default 10).
@@ -272,6 +281,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         variance_floor: float = 0.05,
         return_temperature: float = 1.0,
         top_fraction: float = 0.1,
+        top_within: str = "buffer",
         window_starts: str = "full",
         context: int = 10,
         horizon: int = 10,
@@ -297,6 +307,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.variance_floor = variance_floor
         self.return_temperature = return_temperature
         self.top_fraction = top_fraction
+        self.top_within = top_within
         self.window_starts = window_starts
         self.context = context
         self.horizon = horizon
@@ -403,6 +414,7 @@ class TrajectoryDataModule(L.LightningDataModule):
             variance_floor=self.variance_floor,
             return_temperature=self.return_temperature,
             top_fraction=self.top_fraction,
+            top_within=self.top_within,
             batch_size=self.batch_size,
             context=self.context,
             window_starts=self.window_starts,
@@ -503,6 +515,11 @@ class TrajectoryDataModule(L.LightningDataModule):
             )
         if not 0 < self.top_fraction <= 1:
             raise ValueError(f"data.top_fraction must lie in (0, 1], got {self.top_fraction}")
+        if self.top_within not in TOP_WITHIN:
+            raise ValueError(
+                f"unknown data.top_within {self.top_within!r}: expected one of "
+                f"{', '.join(TOP_WITHIN)}"
+            )
         check_window_starts(self.window_starts)
         if self.context > self.horizon:
             raise ValueError(

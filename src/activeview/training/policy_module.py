@@ -132,7 +132,7 @@ class PolicyModule(L.LightningModule):
     def on_train_epoch_start(self) -> None:
         datamodule = self.trainer.datamodule
         trajectories = datamodule.buffer.trajectories
-        weights = datamodule.window_spec.weights(trajectories)
+        weights = datamodule.window_spec.weights(trajectories, datamodule.bank.pose_plan)
         self.log_dict(sampler_metrics(trajectories, weights))
         self.log_dict(coverage_metrics(trajectories, datamodule.bank))
 
