@@ -56,11 +56,10 @@ from activeview.world.catalog import category_index
 
 logger = logging.getLogger(__name__)
 
+TOP_WITHIN = ("buffer", "plan")  # data.top_within: what the top sampler ranks returns within
+
 # What a training batch holds: context windows (the DT), single transitions (Q-learning and SAC)
 # or whole episodes (REINFORCE). The model chooses; fit links data.batch_kind to it.
-
-
-TOP_WITHIN = ("buffer", "plan")
 
 
 @dataclass(frozen=True)
@@ -224,7 +223,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         batch_size: windows per training batch (default 32).
         steps_per_epoch: training batches per epoch (default 100).
         sampler: how trajectories are drawn: ``variance`` (default, the paper), ``length``
-            (the original DT; uniform for fixed-length trajectories), ``uniform`` or
+            (the original DT; uniform for fixed-length trajectories), ``uniform``,
             ``return`` (beyond the paper: ``p ∝ exp(return / return_temperature)``) or ``top``
             (beyond the paper, filtered behaviour cloning: uniform over the best
             ``top_fraction`` of the buffer's returns, the rest never drawn).
