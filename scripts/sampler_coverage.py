@@ -37,7 +37,8 @@ def main() -> int:
     args = parser.parse_args()
     spec = load_ablation(args.ablation, dataset=args.dataset)
     for fit in plan_fits(spec):
-        cli = build_cli(["--config", str(fit.config), *fit.args])
+        # fast_dev_run: a trainer without a logger, so no MLflow run is opened for nothing.
+        cli = build_cli(["--config", str(fit.config), *fit.args, "--trainer.fast_dev_run", "true"])
         data = TrajectoryDataModule(
             **{**cli.config.data.as_dict(), "keys": ("target",), "view_sizes": None}
         )

@@ -97,3 +97,23 @@ def test_every_named_anchor_variant_parses_and_no_images_has_no_image_encoder(mo
     assert bare.rgb is None and bare.depth is None and bare.target is not None
     with pytest.raises(SystemExit, match="--variant absent: use LABEL=JSON"):
         bench.parse_variant("absent")
+
+
+def test_the_sampler_coverage_prints_each_fit_and_opens_no_tracking_run(
+    monkeypatch, tmp_path, tiny_dataset, capsys
+) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "sampler_coverage"]
+    coverage = load(script, monkeypatch)
+    experiment = Path("configs/experiment/tiny.yaml").resolve()
+    ablation = tmp_path / "ablation.yaml"
+    ablation.write_text(
+        f"dataset: {tiny_dataset}\nexperiment: coverage\nseeds: [0, 1]\nlevers:\n"
+        f"  uniform: {{config: {experiment}, overrides: {{data.sampler: uniform}}}}\n"
+    )
+    monkeypatch.chdir(tmp_path)  # the experiment's tracking root, mlruns/, would land here
+    monkeypatch.setattr(sys, "argv", ["sampler_coverage.py", "--ablation", str(ablation)])
+    assert coverage.main() == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(" (")[0] for line in lines] == ["uniform seed 0", "uniform seed 1"]
+    assert all("ess 64.0 of 64" in line for line in lines)  # uniform: every trajectory alike
+    assert not (tmp_path / "mlruns").exists()
