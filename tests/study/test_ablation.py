@@ -12,6 +12,7 @@ from activeview.evaluation.evaluate import evaluate
 from activeview.study.ablation import (
     ablation_table,
     curve_matrix,
+    diagnostics_table,
     load_ablation,
     plan_fits,
     rtg_table,
@@ -130,6 +131,21 @@ def test_the_rtg_table_gives_each_targets_reward_over_seeds_and_how_many_seeds_r
     np.testing.assert_array_equal(rising[1], [1.0, 2.0, 4.0])
 
 
+def test_the_diagnostics_table_gives_each_metrics_range_over_seeds(tmp_path):
+    ablation = spec(tmp_path)
+    metrics = {
+        "two": [
+            {"generalisation_gap": 0.5, "val/x_expert": 1.1, "rtg/val_reward_2": 1.0},
+            {"generalisation_gap": 0.1, "val/x_expert": 1.3},
+        ],
+        "none logged": [{"test/reward_mean": 2.0}],
+    }
+    table = diagnostics_table(ablation, metrics)
+    assert table.header[2:5] == ("`train_plans/x_expert`", "`val/x_expert`", "`generalisation_gap`")
+    assert table.rows == (("two", "2/3", "-", "1.10 to 1.30", "0.10 to 0.50", "-", "-"),)
+    assert table.records[0]["generalisation_gap"] == pytest.approx(0.3)
+
+
 def test_the_command_runs_each_fit_once_and_writes_a_table_per_protocol_and_the_rtg_curves(
     tmp_path, tiny_dataset, capsys
 ):
@@ -147,6 +163,7 @@ def test_the_command_runs_each_fit_once_and_writes_a_table_per_protocol_and_the_
     curves = (out / "rtg_curve.md").read_text()
     assert "| tiny | 1/1 |" in curves and "R = 10" in curves
     assert (out / "rtg_curve.png").stat().st_size > 0
+    assert "| tiny | 1/1 |" in (out / "diagnostics.md").read_text()
     capsys.readouterr()
     assert main(["ablation", "--config", str(config), "--out", str(out)]) == 0
     assert "1 of 1 fits finished already; running 0" in capsys.readouterr().out

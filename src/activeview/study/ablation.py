@@ -11,7 +11,8 @@ the failure rate beside the Expert's. Each evaluation the fits logged gets its o
 headline split (``ablation.md``), the paper's protocol (``ablation_train_heldout.md``) and the
 offline stage (``ablation_test_offline.md``, DT-Offline of an online recipe). Where the fits
 logged their RTG curves (return-conditioned policies), ``rtg_curve.md`` / ``.csv`` / ``.png``
-give each row's validation reward per target return over seeds.
+give each row's validation reward per target return over seeds, and ``diagnostics.md`` the
+range over seeds of each run diagnostic (``DIAGNOSTICS``) at the fits' last validation.
 """
 
 from __future__ import annotations
@@ -205,23 +206,70 @@ def read_reports(spec: AblationFile) -> dict[str, dict[str, list[EvaluationRepor
 
 
 RTG_METRIC = "rtg/val_reward_"
+# The run diagnostics of every DT fit (*Tracking*) that ``diagnostics.md`` gives per lever.
+DIAGNOSTICS = (
+    "train_plans/x_expert",
+    "val/x_expert",
+    "generalisation_gap",
+    "val/oracle_agreement",
+    "val/regret",
+)
 
 
-def read_rtg_curves(spec: AblationFile) -> dict[str, list[dict[float, float]]]:
-    """Each lever's RTG curves ``{target: validation reward}``, one per finished seed that
-    logged one (the DT's fits log theirs at the end of training)."""
+def read_run_metrics(spec: AblationFile) -> dict[str, list[dict[str, float]]]:
+    """Each lever's finished fits' metrics, one ``{key: last logged value}`` per seed."""
     store, runs = finished_runs(spec)
-    curves: dict[str, list[dict[float, float]]] = {name: [] for name in spec.levers}
+    metrics: dict[str, list[dict[str, float]]] = {name: [] for name in spec.levers}
     for lever, run_id in runs:
-        metrics = store.client.get_run(run_id).data.metrics
-        curve = {
-            float(key.removeprefix(RTG_METRIC)): value
-            for key, value in metrics.items()
-            if key.startswith(RTG_METRIC)
-        }
-        if curve:
-            curves[lever].append(curve)
-    return {name: runs for name, runs in curves.items() if runs}
+        metrics[lever].append(store.client.get_run(run_id).data.metrics)
+    return metrics
+
+
+def rtg_curves(
+    metrics: Mapping[str, Sequence[Mapping[str, float]]],
+) -> dict[str, list[dict[float, float]]]:
+    """Each lever's RTG curves ``{target: validation reward}``, one per seed that logged one
+    (the DT's fits log theirs at the end of training)."""
+    curves = {
+        name: [
+            {
+                float(key.removeprefix(RTG_METRIC)): value
+                for key, value in run.items()
+                if key.startswith(RTG_METRIC)
+            }
+            for run in runs
+        ]
+        for name, runs in metrics.items()
+    }
+    return {name: [c for c in runs if c] for name, runs in curves.items() if any(runs)}
+
+
+def diagnostics_table(
+    spec: AblationFile, metrics: Mapping[str, Sequence[Mapping[str, float]]]
+) -> Table:
+    """One row per lever that logged diagnostics: the range over seeds of each one's value
+    at the fit's last validation."""
+    rows, records = [], []
+    for name, runs in metrics.items():
+        values = {key: [run[key] for run in runs if key in run] for key in DIAGNOSTICS}
+        if not any(values.values()):
+            continue
+        cells = [f"{min(v):.2f} to {max(v):.2f}" if v else "-" for v in values.values()]
+        rows.append((name, f"{len(runs)}/{len(spec.seeds)}", *cells))
+        means = {key: float(np.mean(v)) if v else None for key, v in values.items()}
+        records.append({"lever": name, "seeds": len(runs)} | means)
+    notes = (
+        "Each cell: the lowest to the highest value over seeds at the fit's last validation "
+        "(its last logged value; *Tracking* in the README defines the diagnostics).",
+    )
+    return Table(
+        "diagnostics",
+        f"Run diagnostics ({spec.experiment})",
+        ("lever", "seeds", *(f"`{key}`" for key in DIAGNOSTICS)),
+        tuple(rows),
+        tuple(records),
+        notes,
+    )
 
 
 def curve_targets(curves: Mapping[str, Sequence[dict[float, float]]]) -> list[float]:
@@ -426,8 +474,8 @@ def ablation_table(
 def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     """Write one table (``.md`` and ``.csv`` under ``out``) per evaluation the fits logged:
     ``ablation`` for the headline split, ``ablation_<stem>`` for the others (the paper's
-    protocol, the offline stage), then the RTG curves; the headline first, none before any fit
-    finished."""
+    protocol, the offline stage), then the run diagnostics and the RTG curves; the headline
+    first, none before any fit finished."""
     tables = []
     for index, (stem, reports) in enumerate(read_reports(spec).items()):
         first = next(row[0] for row in reports.values() if row)
@@ -439,7 +487,12 @@ def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     for table in tables:
         (out / f"{table.name}.md").write_text(table.markdown())
         (out / f"{table.name}.csv").write_text(table.csv())
-    curves = read_rtg_curves(spec)
+    metrics = read_run_metrics(spec)
+    diagnostics = diagnostics_table(spec, metrics)
+    if diagnostics.rows:
+        (out / "diagnostics.md").write_text(diagnostics.markdown())
+        (out / "diagnostics.csv").write_text(diagnostics.csv())
+    curves = rtg_curves(metrics)
     if curves:
         targets = curve_targets(curves)
         matrices = {name: curve_matrix(name, runs, targets) for name, runs in curves.items()}
