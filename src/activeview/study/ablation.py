@@ -225,23 +225,22 @@ def read_run_metrics(spec: AblationFile) -> dict[str, list[dict[str, float]]]:
     return metrics
 
 
+def rtg_curve(run: Mapping[str, float]) -> dict[float, float]:
+    """One fit's RTG curve ``{target: validation reward}``, empty if it logged none."""
+    return {
+        float(key.removeprefix(RTG_METRIC)): value
+        for key, value in run.items()
+        if key.startswith(RTG_METRIC)
+    }
+
+
 def rtg_curves(
     metrics: Mapping[str, Sequence[Mapping[str, float]]],
 ) -> dict[str, list[dict[float, float]]]:
-    """Each lever's RTG curves ``{target: validation reward}``, one per seed that logged one
-    (the DT's fits log theirs at the end of training)."""
-    curves = {
-        name: [
-            {
-                float(key.removeprefix(RTG_METRIC)): value
-                for key, value in run.items()
-                if key.startswith(RTG_METRIC)
-            }
-            for run in runs
-        ]
-        for name, runs in metrics.items()
-    }
-    return {name: [c for c in runs if c] for name, runs in curves.items() if any(runs)}
+    """Each lever's RTG curves, one per seed that logged one (the DT's fits log theirs at the
+    end of training); levers with none are left out."""
+    curves = {name: [c for c in map(rtg_curve, runs) if c] for name, runs in metrics.items()}
+    return {name: runs for name, runs in curves.items() if runs}
 
 
 def diagnostics_table(
