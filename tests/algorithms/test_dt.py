@@ -166,3 +166,58 @@ def test_a_clipped_dt_fit_trains_under_bf16_autocast(tiny_dataset, tmp_path, tin
     args = tiny_args(tiny_dataset, tmp_path / "mlruns")
     args += ["--trainer.precision", "bf16-mixed", "--trainer.fast_dev_run", "true"]
     assert fit(args) is None
+
+
+def large_gradients(module: DecisionTransformerModule) -> torch.optim.Optimizer:
+    optimizer = module.configure_optimizers()["optimizer"]
+    for parameter in module.parameters():
+        parameter.grad = torch.full_like(parameter, 10.0)
+    return optimizer
+
+
+def gradient_norm(module: DecisionTransformerModule) -> float:
+    norms = torch.stack([parameter.grad.norm() for parameter in module.parameters()])
+    return float(torch.linalg.vector_norm(norms))
+
+
+def test_a_fused_optimizer_is_clipped_as_lightning_clips_under_bf16_mixed():
+    import lightning as L
+
+    trainer = L.Trainer(
+        accelerator="cpu", precision="bf16-mixed", gradient_clip_val=1.0, logger=False
+    )
+    unfused, fused = target_only_module(), target_only_module(fused_optimizer=True)
+    fused.load_state_dict(unfused.state_dict())
+    for module in (unfused, fused):
+        module.trainer = trainer
+    reference, optimizer = large_gradients(unfused), large_gradients(fused)
+    assert optimizer.defaults["fused"] and not reference.defaults["fused"]
+
+    unfused.configure_gradient_clipping(reference, 1.0, "norm")
+    fused.configure_gradient_clipping(optimizer, 1.0, "norm")
+    assert gradient_norm(fused) == pytest.approx(1.0, rel=1e-5)
+    for a, b in zip(unfused.parameters(), fused.parameters(), strict=True):
+        assert torch.equal(a.grad, b.grad)
+    # What the module's own clipping avoids: Lightning's plugin refuses the fused optimizer.
+    with pytest.raises(RuntimeError, match="fused"):
+        fused.clip_gradients(optimizer, 1.0, "norm")
+
+
+def test_a_fused_optimizer_under_a_grad_scaler_is_refused_by_name():
+    from types import SimpleNamespace
+
+    module = target_only_module(fused_optimizer=True)
+    module.trainer = SimpleNamespace(
+        precision_plugin=SimpleNamespace(scaler=object()), precision="16-mixed"
+    )
+    with pytest.raises(ConfigError, match=r"model.fused_optimizer: true .*16-mixed"):
+        module.configure_gradient_clipping(large_gradients(module), 1.0, "norm")
+
+
+def test_a_clipped_fit_with_the_fused_optimizer_trains(tiny_dataset, tmp_path, tiny_args, built):
+    args = tiny_args(tiny_dataset, tmp_path / "mlruns")
+    args += ["--model.init_args.fused_optimizer", "true", "--trainer.fast_dev_run", "true"]
+    assert fit(args) is None
+    (cli,) = built
+    assert cli.trainer.global_step == 1
+    assert cli.trainer.optimizers[0].defaults["fused"]

@@ -81,6 +81,12 @@ class DecisionTransformerModule(PolicyModule):
             weight decay. Adam moves log alpha by about this much per step: ODT's 1e-4 suits
             its 10^5 updates; the default 1e-3 lets alpha change several-fold within the
             10^3 to 10^4 updates of this project's recipes.
+        fused_optimizer: AdamW's fused kernel (one pass per parameter) instead of torch's
+            per-tensor loop, its CPU default: the same update rounded differently (about 1e-7),
+            so a fit's numbers move within its noise; off by default so that earlier runs
+            repeat. Gradients are then clipped here, as Lightning would clip them without
+            mixed precision (its mixed-precision plugin refuses a fused optimizer, which
+            may unscale fp16 gradients itself); refused under ``16-mixed``'s grad scaler.
     """
 
     conditions_on_return = True
@@ -104,6 +110,7 @@ class DecisionTransformerModule(PolicyModule):
         temperature_learning_rate: float = 1e-3,
         teacher_conditioning: str = "none",
         return_relabel: float = 0.0,
+        fused_optimizer: bool = False,
     ) -> None:
         super().__init__()
         for name, value in (
@@ -237,11 +244,39 @@ class DecisionTransformerModule(PolicyModule):
                 }
             )
             schedules.append(constant_fraction)
-        # Not fused: Lightning refuses gradient clipping (the DT recipe) with a fused optimizer
-        # under bf16-mixed, whose step would unscale gradients itself.
-        optimizer = torch.optim.AdamW(groups, lr=self.hparams.learning_rate, betas=(0.9, 0.95))
+        optimizer = torch.optim.AdamW(
+            groups,
+            lr=self.hparams.learning_rate,
+            betas=(0.9, 0.95),
+            fused=True if self.hparams.fused_optimizer else None,  # None: torch's default
+        )
         schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, schedules)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
+
+    def configure_gradient_clipping(
+        self,
+        optimizer: torch.optim.Optimizer,
+        gradient_clip_val: float | None = None,
+        gradient_clip_algorithm: str | None = None,
+    ) -> None:
+        if not self.hparams.fused_optimizer:
+            super().configure_gradient_clipping(
+                optimizer, gradient_clip_val, gradient_clip_algorithm
+            )
+            return
+        if getattr(self.trainer.precision_plugin, "scaler", None) is not None:
+            raise ConfigError(
+                "model.fused_optimizer: true cannot clip gradients under a grad scaler "
+                f"(trainer.precision={self.trainer.precision}): use bf16-mixed or 32-true, "
+                "or model.fused_optimizer: false"
+            )
+        if not gradient_clip_val:
+            return
+        parameters = [p for group in optimizer.param_groups for p in group["params"]]
+        if gradient_clip_algorithm == "value":
+            torch.nn.utils.clip_grad_value_(parameters, gradient_clip_val)
+        else:
+            torch.nn.utils.clip_grad_norm_(parameters, gradient_clip_val)
 
 
 def warmup_fraction(step: int, warmup_steps: int) -> float:
