@@ -13,6 +13,12 @@ rollouts of the online stage (one rollout per ``steps_per_epoch`` steps). It als
 step's compute rate (FLOP per step over its forward/backward/step time) beside the rate of a
 large float32 matmul on the same device: how close the step comes to what the hardware does.
 
+``--against "<overrides>"`` times instead the config's update against the same config with
+those overrides appended (a lever's cost, e.g. ``--against "--model.init_args.fused_optimizer
+true"``): two models built alike, each on its own fixed batches, ``--repeats`` interleaved
+rounds of ``--steps`` updates each; the last line is ``against ratio: <with / without>x`` of the
+median milliseconds per update.
+
 ``--device cuda`` runs either on the GPU (default ``cpu``): the device is named, batches are
 copied to it inside the data-loading time, and every timed step ends with a synchronisation,
 so the data-loading share says how long the GPU waits for data.
@@ -41,6 +47,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -55,6 +62,7 @@ from lightning.pytorch.plugins.precision import MixedPrecision, Precision
 from torch.utils.flop_counter import FlopCounterMode
 
 from activeview.algorithms.dt import DecisionTransformerModule
+from activeview.cli.arguments import nest_null_overrides
 from activeview.cli.fit import ActiveViewCLI
 from activeview.envs import BatchedEnv
 from activeview.evaluation.rollout import rollout
@@ -82,11 +90,15 @@ def main() -> int:
     parser.add_argument("--anchor", choices=["d3rlpy"])
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--warmup", type=int, default=3)
-    parser.add_argument("--repeats", type=int, default=10, help="anchor: timed steps each")
+    parser.add_argument("--warmup-rounds", type=int, default=1, help="against: untimed rounds")
+    parser.add_argument(
+        "--repeats", type=int, default=10, help="anchor: timed steps each; against: rounds"
+    )
     parser.add_argument("--variant", action="append", default=[], metavar="LABEL=JSON")
     parser.add_argument("--d3rlpy-path", default="build/d3rlpy")
     parser.add_argument("--threads", type=int, help="anchor: intra-op threads of all contestants")
     parser.add_argument("--device", default="cpu", help="cpu (default) or cuda[:index]")
+    parser.add_argument("--against", metavar="OVERRIDES", help="config: time against these")
     args, overrides = parser.parse_known_args()
     args.device = bench_device(args.device)
     if (args.config is None) == (args.anchor is None):
@@ -95,6 +107,8 @@ def main() -> int:
         if overrides:
             parser.error(f"unknown arguments: {' '.join(overrides)}")
         return bench_anchor(args)
+    if args.against:
+        return bench_against(args, overrides)
     return bench_config(args, overrides)
 
 
@@ -138,20 +152,26 @@ def to_device(batch: dict, device: torch.device) -> dict:
     }
 
 
-def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
+def build_experiment(
+    config: str, overrides: list[str], device: torch.device
+) -> tuple[ModelAndDataCLI, str]:
+    """The experiment's CLI (model and data module) and the precision ``activeview fit`` would
+    train it in: bf16 falls back to float32 on a CPU without bf16 units."""
     cli = ModelAndDataCLI(
         L.LightningModule,
         TrajectoryDataModule,
         subclass_mode_model=True,
         run=False,
-        args=["--config", args.config, *overrides],
+        args=["--config", config, *nest_null_overrides(overrides)],  # as `activeview fit`
         save_config_callback=None,
     )
+    precision = cli.config_init.trainer.precision
+    return cli, resolve_precision(precision, device.type == "cpu", native_cpu_bf16())
+
+
+def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
+    cli, precision = build_experiment(args.config, overrides, args.device)
     model, data, device = cli.model, cli.datamodule, args.device
-    # As `activeview fit` would train it: bf16 falls back to float32 on a CPU without bf16 units.
-    precision = resolve_precision(
-        cli.config_init.trainer.precision, device.type == "cpu", native_cpu_bf16()
-    )
     started = time.perf_counter()
     data.setup("fit")
     print(f"setup (bank + offline buffer): {time.perf_counter() - started:.1f} s")
@@ -217,6 +237,41 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
     evaluation = timed_rollout(model.policy(), env, data.train_episode_ids[:batch])
     print(f"evaluation batch of {batch} episodes (greedy): {evaluation * 1e3:.0f} ms")
     return 0
+
+
+def bench_against(args: argparse.Namespace, overrides: list[str]) -> int:
+    extra = shlex.split(args.against)
+    contestants = []
+    for label, arguments in (("without", overrides), ("with", [*overrides, *extra])):
+        cli, precision = build_experiment(args.config, arguments, args.device)
+        model, data = cli.model, cli.datamodule
+        data.setup("fit")
+        model.to(args.device).train()
+        model.log_dict = lambda *args, **kwargs: None  # no trainer to log to
+        batches = endless(data.train_dataloader())
+        fixed = [to_device(next(batches), args.device) for _ in range(args.steps)]
+        contestants.append((label, update_step(model, precision, args.device), fixed))
+    milliseconds: dict[str, list[float]] = {label: [] for label, _, _ in contestants}
+    for round_ in range(args.warmup_rounds + args.repeats):
+        for label, update, fixed in contestants:
+            synchronize(args.device)
+            started = time.perf_counter()
+            for step, batch in enumerate(fixed):
+                update(batch, step)
+            synchronize(args.device)
+            if round_ >= args.warmup_rounds:
+                milliseconds[label].append((time.perf_counter() - started) / len(fixed) * 1e3)
+    print(f"device: {describe(args.device)}, precision {precision}, {args.steps} updates a round")
+    for label, times in milliseconds.items():
+        print(f"{label} {args.against}: {rates_ms(times)} ms per update")
+    ratio = np.median(milliseconds["with"]) / np.median(milliseconds["without"])
+    print(f"against ratio: {ratio:.3f}x")
+    return 0
+
+
+def rates_ms(milliseconds: list[float]) -> str:
+    low, median, high = np.percentile(milliseconds, [0, 50, 100])
+    return f"min {low:.1f} / median {median:.1f} / max {high:.1f}"
 
 
 def timed_rollout(policy: Policy, env: BatchedEnv, ids: np.ndarray) -> float:

@@ -1,6 +1,7 @@
 """Every benchmark script imports: a moved module breaks a script before anyone runs it."""
 
 import importlib.util
+import re
 import sys
 from pathlib import Path
 
@@ -117,3 +118,19 @@ def test_the_sampler_coverage_prints_each_fit_and_opens_no_tracking_run(
     assert [line.split(" (")[0] for line in lines] == ["uniform seed 0", "uniform seed 1"]
     assert all("ess 64.0 of 64" in line for line in lines)  # uniform: every trajectory alike
     assert not (tmp_path / "mlruns").exists()
+
+
+def test_the_training_benchmark_times_a_lever_against_its_config(
+    monkeypatch, capsys, tiny_dataset, target_only
+) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
+    bench = load(script, monkeypatch)
+    lever = "--model.init_args.fused_optimizer true"
+    arguments = ["--config", "configs/experiment/tiny.yaml", "--data.dataset", str(tiny_dataset)]
+    arguments += [*target_only, "--against", lever, "--steps", "2", "--repeats", "2"]
+    monkeypatch.setattr(sys, "argv", ["bench_train.py", *arguments])
+    assert bench.main() == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-3].startswith(f"without {lever}: min ") and lines[-3].endswith(" ms per update")
+    assert lines[-2].startswith(f"with {lever}: min ")
+    assert re.fullmatch(r"against ratio: \d+\.\d{3}x", lines[-1])
