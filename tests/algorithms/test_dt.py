@@ -203,15 +203,17 @@ def test_a_fused_optimizer_is_clipped_as_lightning_clips_under_bf16_mixed():
         fused.clip_gradients(optimizer, 1.0, "norm")
 
 
-def test_a_fused_optimizer_under_a_grad_scaler_is_refused_by_name():
+def test_a_fused_optimizer_clipped_under_a_grad_scaler_is_refused_by_name():
     from types import SimpleNamespace
 
     module = target_only_module(fused_optimizer=True)
     module.trainer = SimpleNamespace(
         precision_plugin=SimpleNamespace(scaler=object()), precision="16-mixed"
     )
+    optimizer = large_gradients(module)
+    module.configure_gradient_clipping(optimizer, None, None)  # no clipping: the scaler's job
     with pytest.raises(ConfigError, match=r"model.fused_optimizer: true .*16-mixed"):
-        module.configure_gradient_clipping(large_gradients(module), 1.0, "norm")
+        module.configure_gradient_clipping(optimizer, 1.0, "norm")
 
 
 def test_a_clipped_fit_with_the_fused_optimizer_trains(tiny_dataset, tmp_path, tiny_args, built):

@@ -86,7 +86,8 @@ class DecisionTransformerModule(PolicyModule):
             so a fit's numbers move within its noise; off by default so that earlier runs
             repeat. Gradients are then clipped here, as Lightning would clip them without
             mixed precision (its mixed-precision plugin refuses a fused optimizer, which
-            may unscale fp16 gradients itself); refused under ``16-mixed``'s grad scaler.
+            may unscale fp16 gradients itself); clipping under ``16-mixed``'s grad scaler is
+            refused.
     """
 
     conditions_on_return = True
@@ -264,14 +265,14 @@ class DecisionTransformerModule(PolicyModule):
                 optimizer, gradient_clip_val, gradient_clip_algorithm
             )
             return
+        if not gradient_clip_val:
+            return
         if getattr(self.trainer.precision_plugin, "scaler", None) is not None:
             raise ConfigError(
                 "model.fused_optimizer: true cannot clip gradients under a grad scaler "
                 f"(trainer.precision={self.trainer.precision}): use bf16-mixed or 32-true, "
-                "or model.fused_optimizer: false"
+                "trainer.gradient_clip_val null, or model.fused_optimizer: false"
             )
-        if not gradient_clip_val:
-            return
         parameters = [p for group in optimizer.param_groups for p in group["params"]]
         if gradient_clip_algorithm == "value":
             torch.nn.utils.clip_grad_value_(parameters, gradient_clip_val)
