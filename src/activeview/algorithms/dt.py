@@ -82,8 +82,8 @@ class DecisionTransformerModule(PolicyModule):
             its 10^5 updates; the default 1e-3 lets alpha change several-fold within the
             10^3 to 10^4 updates of this project's recipes.
         fused_optimizer: AdamW's fused kernel (one pass per parameter) instead of torch's
-            per-tensor loop, its CPU default: the same update rounded differently (about 1e-7),
-            so a fit's numbers move within its noise; off by default so that earlier runs
+            per-tensor loop, its CPU default: the same update rounded differently, so a fit's
+            numbers move within its noise; off by default so that earlier runs
             repeat. Gradients are then clipped here, as Lightning would clip them without
             mixed precision (its mixed-precision plugin refuses a fused optimizer, which
             may unscale fp16 gradients itself); clipping under ``16-mixed``'s grad scaler is
