@@ -8,8 +8,8 @@
 #   activeview dataset build --world configs/world/default_60.yaml --out data/default_60 --workers 2
 #   activeview ablation --config configs/ablation/default_60_observation.yaml --out reports/default_60_observation
 # Every variant keeps the target's part of the observation (its class, the detector's box of it
-# and its visible box), as Table II's "w/o Both" keeps the target. The full observation, last,
-# re-measures configs/ablation/default_60_budget.yaml's 4750-update row (the same config).
+# and its visible box), as Table II's "w/o Both" keeps the target. The full observation (RGB + depth) is
+# the 4750-update row of configs/ablation/default_60_budget.yaml: the same config, seeds and episodes.
 dataset: data/default_60
 experiment: default-60-observation
 workers: 2
@@ -27,6 +27,3 @@ levers:
     config: configs/experiment/default_60_teacher_rtg.yaml
     overrides: {model.init_args.observation.rgb: null, model.init_args.observation.depth: null}
     note: the target's class and boxes only
-  return-following-rgb+depth:
-    config: configs/experiment/default_60_teacher_rtg.yaml
-    note: the best recipe at the paper's budget as it is (cached detector features and depth grid)
