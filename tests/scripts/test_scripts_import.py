@@ -134,3 +134,19 @@ def test_the_training_benchmark_times_a_lever_against_its_config(
     assert lines[-3].startswith(f"without {lever}: min ") and lines[-3].endswith(" ms per update")
     assert lines[-2].startswith(f"with {lever}: min ")
     assert re.fullmatch(r"against ratio: \d+\.\d{3}x", lines[-1])
+
+
+def test_the_profile_shares_count_each_stack_once_and_drop_line_numbers(monkeypatch) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "profile_shares"]
+    shares = load(script, monkeypatch)
+    stacks = shares.read_stacks(
+        [
+            "main (a.py:1);step (b.py:5);step (b.py:9);mm (c.py:2) 6",
+            "main (a.py:1);rollout (d.py:3) 3",
+            "main (a.py:2) 1",
+        ]
+    )
+    assert stacks[0] == (["main (a.py)", "step (b.py)", "step (b.py)", "mm (c.py)"], 6)
+    assert shares.inclusive_share(stacks, "step (b.py)") == 0.6  # a recursive frame once
+    assert shares.inclusive_share(stacks, "main (") == 1.0
+    assert shares.self_shares(stacks)[:2] == [("mm (c.py)", 0.6), ("rollout (d.py)", 0.3)]
