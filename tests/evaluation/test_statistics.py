@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from activeview.evaluation.statistics import Interval, interval_estimate, iqm, ratio_to_reference
+from activeview.evaluation.statistics import (
+    Interval,
+    interval_estimate,
+    iqm,
+    paired_difference,
+    ratio_to_reference,
+)
 
 
 def normal_scores(runs: int, episodes: int, seed: int = 0) -> np.ndarray:
@@ -133,6 +139,46 @@ def test_ratio_to_reference_drops_missing_runs_of_both() -> None:
     assert ratio_to_reference(policy, expert, allow_missing=True).point == pytest.approx(
         policy.mean() / expert[1:].mean()
     )
+
+
+def shared_difficulty(runs: int, episodes: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two policies on the same episodes, whose difficulty (sd 3) dwarfs each policy's own noise
+    (sd 0.2); the first is better by 0.3 on average."""
+    rng = np.random.default_rng(seed)
+    difficulty = rng.normal(10.0, 3.0, size=episodes)
+    better = difficulty + 0.3 + rng.normal(0.0, 0.2, size=(runs, episodes))
+    worse = difficulty + rng.normal(0.0, 0.2, size=(runs, episodes))
+    return better, worse
+
+
+def test_paired_difference_cancels_the_shared_episode_difficulty() -> None:
+    better, worse = shared_difficulty(3, 60, seed=0)
+    paired = paired_difference(better, worse)
+    assert paired.point == pytest.approx(better.mean() - worse.mean())
+    assert 0.0 < paired.low < 0.3 < paired.high
+    unpaired = ratio_to_reference(better, worse)
+    assert unpaired.low < 1.0  # independent resampling cannot tell them apart
+    assert width(paired) < 0.2 * width(unpaired) * worse.mean()
+    assert paired == paired_difference(better, worse)
+
+
+def test_paired_difference_of_a_constant_shift_is_exact() -> None:
+    scores = normal_scores(1, 50)
+    shift = paired_difference(scores + 0.25, scores)
+    assert (shift.point, shift.low, shift.high) == pytest.approx((0.25, 0.25, 0.25))
+    same = paired_difference(scores, scores)
+    assert (same.point, same.low, same.high) == pytest.approx((0.0, 0.0, 0.0))
+
+
+def test_paired_difference_keeps_the_seed_to_seed_variance() -> None:
+    better, worse = shared_difficulty(3, 60, seed=0)
+    spread = better + np.array([[-0.3], [0.0], [0.3]])  # the same mean, seeds far apart
+    assert width(paired_difference(spread, worse)) > 2 * width(paired_difference(better, worse))
+
+
+def test_paired_difference_needs_the_same_episodes() -> None:
+    with pytest.raises(ValueError, match="scores have 3 episodes, reference_scores 4"):
+        paired_difference(normal_scores(2, 3), normal_scores(2, 4))
 
 
 @pytest.mark.parametrize(

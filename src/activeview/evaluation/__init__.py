@@ -22,7 +22,13 @@ from activeview.evaluation.metrics import (
 )
 from activeview.evaluation.report import EvaluationReport, summarize
 from activeview.evaluation.rollout import Rollout, rollout
-from activeview.evaluation.statistics import Interval, interval_estimate, iqm, ratio_to_reference
+from activeview.evaluation.statistics import (
+    Interval,
+    interval_estimate,
+    iqm,
+    paired_difference,
+    ratio_to_reference,
+)
 
 __all__ = [
     "FAILURE_RETURN",
@@ -38,6 +44,7 @@ __all__ = [
     "format_table",
     "interval_estimate",
     "iqm",
+    "paired_difference",
     "plot_episode",
     "plot_grouped_bars",
     "plot_intervals",

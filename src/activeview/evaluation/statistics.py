@@ -9,6 +9,11 @@ Statistics are of the pooled scores; for ``iqm`` and ``mean`` with ``scheme="str
 the points and intervals equal rliable's given the same index draws (rliable's
 ``aggregate_median`` is instead the median of per-column means, a statistic of task suites).
 
+Two policies evaluated on the same episodes (column j of both is one start and target) compare
+with :func:`paired_difference`: a crossed bootstrap (Owen 2007, "The pigeonhole bootstrap") that
+draws each policy's runs on their own and one set of episodes that both share, so an episode's
+difficulty, common to both, cancels out of the difference instead of widening its interval.
+
 Two resampling schemes, vectorised over replicates:
 
 - ``hierarchical`` (default): draw runs with replacement, then episodes with replacement
@@ -180,3 +185,43 @@ def ratio_to_reference(
     numerator = _replicates(x, fn, reps, rng_scores, scheme)
     denominator = _replicates(ref, fn, reps, rng_ref, scheme)
     return _interval(fn(x.ravel()) / ref_point, numerator / denominator, confidence, x.shape[0])
+
+
+def paired_difference(
+    scores: np.ndarray,
+    reference_scores: np.ndarray,
+    statistic: Statistic = "mean",
+    reps: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+    *,
+    allow_missing: bool = False,
+) -> Interval:
+    """statistic(scores) - statistic(reference_scores) over the same episodes, with a CI.
+
+    Both are (runs, episodes) arrays whose column j is the same episode. Each replicate draws
+    the runs of each with replacement (they are different fits) and one set of episode columns
+    that every drawn run of both shares. ``n_runs`` counts the runs of ``scores``.
+    """
+    _check_bootstrap(reps, confidence, "hierarchical")
+    fn = _statistic(statistic)
+    x = _runs(scores, "scores", allow_missing)
+    ref = _runs(reference_scores, "reference_scores", allow_missing)
+    if x.shape[1] != ref.shape[1]:
+        raise ValueError(
+            f"paired scores need the same episodes: scores have {x.shape[1]} episodes, "
+            f"reference_scores {ref.shape[1]}"
+        )
+    rng = np.random.default_rng(seed)
+    episodes = x.shape[1]
+    chunk = max(1, _CHUNK // (x.size + ref.size))
+    replicates = np.empty(reps)
+    for start in range(0, reps, chunk):
+        k = min(chunk, reps - start)
+        cols = rng.integers(episodes, size=(k, 1, episodes))
+        rows = rng.integers(x.shape[0], size=(k, x.shape[0], 1))
+        ref_rows = rng.integers(ref.shape[0], size=(k, ref.shape[0], 1))
+        replicates[start : start + k] = fn(x[rows, cols].reshape(k, -1)) - fn(
+            ref[ref_rows, cols].reshape(k, -1)
+        )
+    return _interval(fn(x.ravel()) - fn(ref.ravel()), replicates, confidence, x.shape[0])
