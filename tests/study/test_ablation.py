@@ -63,6 +63,10 @@ def test_every_shipped_row_parses_as_a_fit_with_its_overrides(path, tiny_dataset
             r"levers.base.overrides sets \['seed_everything'\]",
         ),
         (f"  base: {{config: {CONFIG}, colour: red}}\n", "colour"),
+        (
+            f"  base: {{config: {CONFIG}, baseline: bsae}}\n",
+            r"levers.base.baseline 'bsae' is not another row of this file: name one of \[\]",
+        ),
     ],
 )
 def test_a_bad_lever_is_refused_naming_it(tmp_path, levers, message):
@@ -97,6 +101,27 @@ def test_runs_evaluated_on_other_episodes_are_refused(tmp_path, scene_bank):
     other = evaluate(scene_bank, "expert", "test", 150, 0)
     with pytest.raises(ConfigError, match="base: its runs were evaluated on other episodes"):
         ablation_table(ablation, {"base": [expert, other]}, expert)
+
+
+def test_a_row_with_a_baseline_gets_its_paired_difference_from_it(tmp_path, scene_bank):
+    ablation = spec(
+        tmp_path,
+        f"  expert: {{config: {CONFIG}}}\n  random: {{config: {CONFIG}, baseline: expert}}\n",
+    )
+    expert = evaluate(scene_bank, "expert", "test", 200, 0)
+    random = evaluate(scene_bank, "random", "test", 200, 0)
+    table = ablation_table(ablation, {"expert": [expert] * 3, "random": [random] * 3}, expert)
+    expert_row, random_row = table.rows
+    assert table.header[-1] == "reward - baseline row [95 % CI, paired]"
+    assert expert_row[-1] == "-" and random_row[-1].endswith(" vs expert")
+    record = table.records[1]
+    difference = random.overall.reward_mean - expert.overall.reward_mean
+    assert record["reward_minus_baseline"] == pytest.approx(difference)
+    assert record["reward_minus_baseline_low"] < difference < record["reward_minus_baseline_high"]
+    assert random_row[-1].startswith(f"{difference:+.2f} [")
+    other = evaluate(scene_bank, "random", "test", 200, 1)  # other episodes, the same count
+    with pytest.raises(ConfigError, match="random: its runs and its baseline expert's were"):
+        ablation_table(ablation, {"expert": [expert], "random": [other]}, expert)
 
 
 def test_the_command_names_a_missing_ablation_file_in_one_line(tmp_path, capsys):

@@ -7,12 +7,16 @@ experiment, named after the lever and seed. A run already FINISHED with the same
 interrupted ablation resumes. The table is built from the runs' evaluation reports: one row
 per lever with the mean reward over seeds, its ratio to the Expert's on the very episodes the
 fits were evaluated on (a hierarchical bootstrap over seeds and episodes), per category, and
-the failure rate beside the Expert's. Each evaluation the fits logged gets its own table: the
-headline split (``ablation.md``), the paper's protocol (``ablation_train_heldout.md``) and the
-offline stage (``ablation_test_offline.md``, DT-Offline of an online recipe). Where the fits
-logged their RTG curves (return-conditioned policies), ``rtg_curve.md`` / ``.csv`` / ``.png``
-give each row's validation reward per target return over seeds, and ``diagnostics.md`` the
-range over seeds of each run diagnostic (``DIAGNOSTICS``) at the fits' last validation.
+the failure rate beside the Expert's. A row that names a ``baseline`` (another row) also gets
+its difference in mean reward from it, with a paired interval: both rows' fits are evaluated on
+the same episodes, so the episodes are resampled together (:func:`paired_difference`) and
+their own difficulty drops out of the comparison. Each evaluation the fits logged gets its own
+table: the headline split (``ablation.md``), the paper's protocol
+(``ablation_train_heldout.md``) and the offline stage (``ablation_test_offline.md``, DT-Offline
+of an online recipe). Where the fits logged their RTG curves (return-conditioned policies),
+``rtg_curve.md`` / ``.csv`` / ``.png`` give each row's validation reward per target return over
+seeds, and ``diagnostics.md`` the range over seeds of each run diagnostic (``DIAGNOSTICS``) at
+the fits' last validation.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from activeview.envs.episodes import DEFAULT_HELDOUT_FRACTION, stored_split
 from activeview.evaluation.evaluate import evaluate
 from activeview.evaluation.figures import plot_rtg_curves
 from activeview.evaluation.report import EvaluationReport
-from activeview.evaluation.statistics import ratio_to_reference
+from activeview.evaluation.statistics import Interval, paired_difference, ratio_to_reference
 from activeview.study.launchers import LocalLauncher, Outcome, Store
 from activeview.study.presets import PlannedRun, fit_args, run_config_hash
 from activeview.study.reproduce import PROGRESS_BAR
@@ -52,11 +56,13 @@ from activeview.utils.errors import ConfigError
 
 @dataclass(frozen=True)
 class LeverFile:
-    """One row: ``config`` (an experiment YAML) with ``overrides`` ``{fit key: value}``."""
+    """One row: ``config`` (an experiment YAML) with ``overrides`` ``{fit key: value}``;
+    ``baseline`` names another row to compare it with on the same episodes."""
 
     config: str
     overrides: dict[str, Any] = field(default_factory=dict)
     note: str = ""
+    baseline: str = ""
 
 
 @dataclass(frozen=True)
@@ -96,6 +102,12 @@ def load_ablation(path: str | Path, dataset: Path | None = None) -> AblationFile
         if not Path(lever.config).is_file():
             raise ConfigError(
                 f"ablation {path}: levers.{name}.config {lever.config} does not exist"
+            )
+        if lever.baseline and (lever.baseline == name or lever.baseline not in spec.levers):
+            others = sorted(set(spec.levers) - {name})
+            raise ConfigError(
+                f"ablation {path}: levers.{name}.baseline {lever.baseline!r} is not another row "
+                f"of this file: name one of {others}"
             )
         fixed = {"seed_everything", "data.dataset", "tracking", "evaluation"} & set(lever.overrides)
         if fixed:
@@ -382,6 +394,39 @@ def episode_matrix(
     return np.stack(rows)
 
 
+def episode_key(report: EvaluationReport) -> tuple[Any, ...]:
+    """What fixes a report's episodes: split, sampling seed, held-out share, count per category."""
+    counts = tuple((name, m.episodes) for name, m in report.categories.items())
+    return report.split, report.seed, report.heldout_fraction, counts
+
+
+def baseline_difference(
+    spec: AblationFile,
+    name: str,
+    reports: Mapping[str, Sequence[EvaluationReport]],
+) -> Interval | None:
+    """Row ``name``'s mean reward minus its baseline row's over the same episodes, paired; None
+    without a baseline or before either row has a finished fit."""
+    baseline = spec.levers[name].baseline
+    runs, reference = reports[name], reports.get(baseline, [])
+    if not baseline or not runs or not reference:
+        return None
+    if {episode_key(r) for r in (*runs, *reference)} != {episode_key(runs[0])}:
+        raise ConfigError(
+            f"{name}: its runs and its baseline {baseline}'s were evaluated on other episodes "
+            "than each other: evaluate every fit on the same ones"
+        )
+    boot = spec.bootstrap
+    return paired_difference(
+        episode_matrix(runs, None, name),
+        episode_matrix(reference, None, baseline),
+        "mean",
+        boot.reps,
+        boot.confidence,
+        boot.seed,
+    )
+
+
 def ablation_table(
     spec: AblationFile,
     reports: Mapping[str, Sequence[EvaluationReport]],
@@ -393,11 +438,14 @@ def ablation_table(
     categories = tuple(expert.categories)
     boot = spec.bootstrap
     reference = episode_matrix([expert], None)
+    paired = any(lever.baseline for lever in spec.levers.values())
     rows, records = [], []
     for name, runs in reports.items():
         if not runs:
-            rows.append((name, f"0/{len(spec.seeds)}", *("-",) * (4 + len(categories))))
+            empty = 4 + len(categories) + paired
+            rows.append((name, f"0/{len(spec.seeds)}", *("-",) * empty))
             continue
+        difference = baseline_difference(spec, name, reports)
         reward = SeedSummary(tuple(r.overall.reward_mean for r in runs), len(spec.seeds))
         failure = SeedSummary(tuple(r.overall.failure_rate for r in runs), len(spec.seeds))
         ratio = ratio_to_reference(
@@ -428,6 +476,7 @@ def ablation_table(
                 *(f"{r.point:.2f} [{r.low:.2f}, {r.high:.2f}]" for r in per_category),
                 failure.format(digits=3),
                 f"{failure.mean / max(expert.overall.failure_rate, 1e-9):.2f}",
+                *((format_difference(difference, spec.levers[name].baseline),) if paired else ()),
             )
         )
         records.append(
@@ -442,6 +491,7 @@ def ablation_table(
                 **{f"x_expert_{c}": r.point for c, r in zip(categories, per_category, strict=True)},
                 "failure_rate": failure.mean,
                 "failure_x_expert": failure.mean / max(expert.overall.failure_rate, 1e-9),
+                **(difference_record(difference, spec.levers[name].baseline) if paired else {}),
             }
         )
     header = (
@@ -452,12 +502,22 @@ def ablation_table(
         *(f"{c} x Expert" for c in categories),
         "failure rate",
         "failure x Expert",
+        *(("reward - baseline row [95 % CI, paired]",) if paired else ()),
     )
     notes = (
         f"Expert on the same {expert.overall.episodes} {expert.split} episodes: reward "
         f"{expert.overall.reward_mean:.2f}, failure rate {expert.overall.failure_rate:.3f}.",
         f"Intervals: {boot.confidence:.0%} hierarchical bootstrap over seeds and episodes "
         f"({boot.reps} resamples), the Expert resampled independently.",
+        *(
+            (
+                "reward - baseline row: the difference in mean reward from the row it names, "
+                "on the same episodes; its interval resamples each row's seeds on their own and "
+                "the episodes together (a paired, crossed bootstrap).",
+            )
+            if paired
+            else ()
+        ),
         *(f"{name}: {lever.note}" for name, lever in spec.levers.items() if lever.note),
     )
     return Table(
@@ -468,6 +528,23 @@ def ablation_table(
         tuple(records),
         notes,
     )
+
+
+def format_difference(difference: Interval | None, baseline: str) -> str:
+    if difference is None:
+        return "-"
+    return f"{difference.point:+.2f} [{difference.low:+.2f}, {difference.high:+.2f}] vs {baseline}"
+
+
+def difference_record(difference: Interval | None, baseline: str) -> dict[str, Any]:
+    if difference is None:
+        return {"baseline": baseline or None}
+    return {
+        "baseline": baseline,
+        "reward_minus_baseline": difference.point,
+        "reward_minus_baseline_low": difference.low,
+        "reward_minus_baseline_high": difference.high,
+    }
 
 
 def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
