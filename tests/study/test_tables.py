@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from activeview.study.results import BootstrapConfig, Reproduction, RunResult
 from activeview.study.tables import (
     figure_three,
     iqm_table,
+    ordering_table,
     paper_comparison,
     table_one,
     table_two,
@@ -221,10 +223,44 @@ def test_write_tables_writes_markdown_csv_and_png_of_every_table(tmp_path):
     )
     written = write_tables(data, tmp_path / "out", BOOTSTRAP)
     names = {p.name for p in written}
-    for stem in ("table1", "table2", "figure3", "iqm", "paper_comparison"):
+    for stem in ("table1", "table2", "figure3", "iqm", "paper_comparison", "ordering"):
         assert {f"{stem}.md", f"{stem}.csv", f"{stem}.png"} <= names
     assert (tmp_path / "out" / "table1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rows = list(csv.DictReader(io.StringIO((tmp_path / "out" / "table1.csv").read_text())))
     assert len(rows) == len(methods) * 2
     summary = (tmp_path / "out" / "tables.md").read_text()
     assert "### Table I" in summary and "### Table II" in summary and "missing runs" not in summary
+
+
+def test_the_ordering_table_pairs_each_step_on_the_same_episodes():
+    rng = np.random.default_rng(0)
+    difficulty = rng.uniform(0, 8, size=40)  # the same 40 episodes for every method
+    offsets = {"expert": 0.0, "dt-online-random": 0.0, "dt-offline": 0.2, "dt-online-expert": 0.4}
+    runs = [
+        result(m, "kitchen", s, difficulty + offset + rng.normal(0, 0.05, size=40))
+        for m, offset in offsets.items()
+        for s in (0, 1, 2)
+    ]
+    data = reproduction(runs, list(offsets), seeds=(0, 1, 2))
+    table = ordering_table(data, BOOTSTRAP)
+    assert [row[0] for row in table.rows] == [
+        "DT-Online-Expert - DT-Offline",
+        "DT-Offline - DT-Online-Random",
+        "DT-Online-Expert - DT-Online-Random",
+        "DT-Online-Expert - Expert",
+    ]
+    first = next(r for r in table.records if r["minus"] == "dt-offline" and r["category"] == "all")
+    assert first["point"] == pytest.approx(0.2, abs=0.03)
+    assert 0.0 < first["low"] < 0.2 < first["high"] < 0.4  # apart, though sd 2.3 per episode
+    last = next(r for r in table.records if r["minus"] == "expert" and r["category"] == "kitchen")
+    assert last["low"] > 0.3
+    # a method evaluated on other episodes is not paired with the rest
+    shuffled = [
+        result("dt-offline", "kitchen", s, rng.permutation(difficulty) + 0.2) for s in (0, 1, 2)
+    ]
+    other = [r for r in runs if r.method != "dt-offline"]
+    other += [replace(r, report=replace(r.report, seed=7)) for r in shuffled]
+    table = ordering_table(reproduction(other, list(offsets), seeds=(0, 1, 2)), BOOTSTRAP)
+    assert cell(table, "DT-Online-Expert - DT-Offline", "kitchen") == "n/a"
+    assert cell(table, "DT-Online-Expert - Expert", "kitchen").startswith("+0.4")
+    assert ordering_table(reproduction(runs[:3], ["expert"]), BOOTSTRAP) is None

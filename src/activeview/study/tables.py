@@ -12,7 +12,10 @@ with one seed there is no std and the cell says ``n=1``. The interquartile mean 
 95% bootstrap interval pool seeds and episodes (:mod:`activeview.evaluation.statistics`,
 hierarchical: seeds, then episodes within each); it needs the per-episode rewards of a report
 (``episode_rewards`` of a category's metrics, which every report since they were added has), and
-reads ``n/a`` for reports without them. :mod:`activeview.evaluation.figures` draws the charts.
+reads ``n/a`` for reports without them. The ordering table gives the steps of the paper's
+ordering as paired differences: a study evaluates every method's seed-``s`` run of a category on
+the same episodes, so two methods are compared episode by episode.
+:mod:`activeview.evaluation.figures` draws the charts.
 """
 
 from __future__ import annotations
@@ -443,6 +446,107 @@ def _ratio_record(method: str, category: str, ratio: Ratio | None, paper: float)
     }
 
 
+# --- The paper's ordering, paired ---------------------------------------------------------------
+
+# (better, worse) as the paper's effect claims them: DT-Online-Expert > DT-Offline >
+# DT-Online-Random, the two ends, and DT-Online-Expert against the Expert it started from.
+ORDERING_STEPS = (
+    ("dt-online-expert", "dt-offline"),
+    ("dt-offline", "dt-online-random"),
+    ("dt-online-expert", "dt-online-random"),
+    ("dt-online-expert", "expert"),
+)
+
+
+def _episode_key(run: RunResult) -> tuple[Any, ...] | None:
+    """What fixes a run's episodes: split, sampling seed, held-out share, count (None: a
+    missing run or one without per-episode rewards)."""
+    report = run.report
+    if report is None or run.metrics().episode_rewards is None:
+        return None
+    return report.split, report.seed, report.heldout_fraction, report.overall.episodes
+
+
+def seed_differences(
+    reproduction: Reproduction, better: str, worse: str, categories: Sequence[str]
+) -> np.ndarray | None:
+    """(seeds, episodes) per-episode rewards of ``better`` minus ``worse``, seed by seed: a
+    study evaluates every method's seed-``s`` run on the same episodes. A NaN row where either
+    run is missing; None where a seed's two runs saw other episodes, or none has rewards."""
+    rows = []
+    for seed in reproduction.seeds:
+        parts = []
+        for category in categories:
+            pair = [
+                next((r for r in reproduction.runs(method, category) if r.seed == seed), None)
+                for method in (better, worse)
+            ]
+            keys = [None if r is None else _episode_key(r) for r in pair]
+            if None in keys:
+                break
+            if keys[0] != keys[1]:
+                return None
+            rewards = [np.asarray(r.metrics().episode_rewards, dtype=np.float64) for r in pair]
+            parts.append(rewards[0] - rewards[1])
+        rows.append(np.concatenate(parts) if len(parts) == len(categories) else None)
+    present = [row for row in rows if row is not None]
+    if not present or len({row.size for row in present}) > 1:
+        return None
+    width = present[0].size
+    return np.stack([np.full(width, np.nan) if row is None else row for row in rows])
+
+
+def ordering_table(reproduction: Reproduction, bootstrap: BootstrapConfig) -> Table | None:
+    """Each step of :data:`ORDERING_STEPS` the study ran both methods of, per category and
+    pooled: the difference in mean episode reward with a paired interval."""
+    steps = [s for s in ORDERING_STEPS if set(s) <= set(reproduction.methods)]
+    if not steps:
+        return None
+    columns = [*reproduction.categories, ALL]
+    rows, records = [], []
+    for better, worse in steps:
+        row = [f"{display(better)} - {display(worse)}"]
+        for column in columns:
+            categories = reproduction.categories if column == ALL else (column,)
+            differences = seed_differences(reproduction, better, worse, categories)
+            interval = None
+            if differences is not None:
+                interval = interval_estimate(
+                    differences,
+                    "mean",
+                    bootstrap.reps,
+                    bootstrap.confidence,
+                    bootstrap.seed,
+                    allow_missing=True,
+                )
+            row.append(
+                "n/a"
+                if interval is None
+                else f"{interval.point:+.2f} [{interval.low:+.2f}, {interval.high:+.2f}]"
+            )
+            record = _interval_record(better, column, interval, len(reproduction.seeds))
+            records.append(record | {"minus": worse})
+        rows.append(tuple(row))
+    level = round(100 * bootstrap.confidence)
+    notes = [
+        f"difference in mean episode reward [{level}% percentile bootstrap interval, "
+        f"{bootstrap.reps} resamples of seeds, then episodes within each seed] of the "
+        "per-episode differences: both methods' seed-s runs are evaluated on the same episodes, "
+        "so an episode's difficulty drops out of the comparison; a step is apart when its "
+        "interval excludes 0",
+        f"'{ALL}' joins each seed's episodes of every category (a seed missing any is left out)",
+        "n/a: no per-episode rewards, or the two methods' runs were evaluated on other episodes",
+    ]
+    return Table(
+        f"ordering{reproduction.suffix}",
+        f"The paper's ordering, paired on the same episodes ({reproduction.protocol_name})",
+        ("step", *columns),
+        tuple(rows),
+        tuple(records),
+        tuple(notes),
+    )
+
+
 # --- Writing ------------------------------------------------------------------------------------
 
 
@@ -461,6 +565,7 @@ def write_tables(
         (figure3, lambda _r, _t, path: plot_reward_histograms(pooled, path)),
         (iqm_table(reproduction, bootstrap), _draw_iqm),
         (paper_comparison(reproduction, bootstrap), _draw_comparison),
+        (ordering_table(reproduction, bootstrap), _draw_ordering),
     ]
     written, markdown = [], []
     for table, draw in drawn:
@@ -524,4 +629,14 @@ def _draw_comparison(_reproduction: Reproduction, table: Table, path: Path) -> P
         "mean ratio to the Expert over the categories",
         [r["paper_ratio"] for r in means],
         "paper (Table I)",
+    )
+
+
+def _draw_ordering(_reproduction: Reproduction, table: Table, path: Path) -> Path:
+    pooled = [r for r in table.records if r["category"] == ALL]
+    return plot_intervals(
+        [f"{display(r['method'])} - {display(r['minus'])}" for r in pooled],
+        [(r["point"], r["low"], r["high"]) for r in pooled],
+        path,
+        "difference in mean episode reward, all categories (95% CI, paired)",
     )
