@@ -14,12 +14,14 @@ levers:
     note: default_teacher.yaml (N = 2000, 4000 online episodes) on 60 training plans per category
   oracle-teacher-return-following-paper-budget-60-plans:
     config: configs/experiment/default_teacher.yaml
+    baseline: oracle-teacher-paper-budget-60-plans
     overrides:
       model.init_args.teacher_conditioning: return
       model.init_args.return_relabel: 1.0
     note: the same with return-following labels, every window asking for a return uniform in [0, T]
   redrawn-returns-control-paper-budget-60-plans:
     config: configs/experiment/default_teacher.yaml
+    baseline: oracle-teacher-paper-budget-60-plans
     overrides:
       model.init_args.return_relabel: 1.0
     note: every window's return redrawn, the labels ignoring it (the return-to-go carries no information); the control of return-following

@@ -16,6 +16,7 @@ seeds: [0, 1, 2]
 levers:
   return-following-4000-episodes-8750-updates:
     config: configs/experiment/default_60_teacher_rtg.yaml
+    baseline: return-following-4000-episodes-4750-updates
     overrides:
       online.episodes_per_rollout: 25
       trainer.max_epochs: 175

@@ -30,6 +30,7 @@ levers:
     note: the best recipe's offline stage (DT-Offline with the return-following teacher's labels on the Expert's states)
   expert-buffer-no-actions:
     config: configs/experiment/default_60_teacher_rtg.yaml
+    baseline: expert-buffer
     overrides:
       model.init_args.method: dt-offline
       model.init_args.dt.action_tokens: false
@@ -38,6 +39,7 @@ levers:
     note: the same without the context's actions
   random-buffer:
     config: configs/experiment/default_60_teacher_rtg.yaml
+    baseline: expert-buffer
     overrides:
       model.init_args.method: dt-offline
       data.behaviour: random
@@ -46,6 +48,7 @@ levers:
     note: the offline stage of DT-Online-Random with the teacher (2000 Random-policy trajectories)
   random-buffer-no-actions:
     config: configs/experiment/default_60_teacher_rtg.yaml
+    baseline: random-buffer
     overrides:
       model.init_args.method: dt-offline
       model.init_args.dt.action_tokens: false
@@ -55,6 +58,7 @@ levers:
     note: the same without the context's actions
   noisy-expert-buffer:
     config: configs/experiment/default_60_teacher_rtg.yaml
+    baseline: expert-buffer
     overrides:
       model.init_args.method: dt-offline
       data.behaviour_noise: 0.5
@@ -63,6 +67,7 @@ levers:
     note: the Expert with random actions (each episode's epsilon uniform in [0, 0.5]), so its states spread off the Expert's paths while its direction stays
   oracle-buffer:
     config: configs/experiment/default_60_teacher_rtg.yaml
+    baseline: expert-buffer
     overrides:
       model.init_args.method: dt-offline
       data.behaviour: oracle
