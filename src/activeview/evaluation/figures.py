@@ -159,9 +159,10 @@ def plot_intervals(
     xlabel: str,
     reference: Sequence[float] | None = None,
     reference_label: str = "reference",
+    no_effect: float | None = None,
 ) -> Path:
     """One row per name: a (point, low, high) interval; ``reference`` values as diamonds,
-    with a line at 1 (ratios)."""
+    with a line at 1 (ratios); a line at ``no_effect`` (0 for differences) if given."""
     fig = Figure(figsize=(6.4, 0.35 * len(names) + 1.2), dpi=DPI)
     ax = fig.add_subplot()
     y = np.arange(len(names))[::-1]
@@ -172,8 +173,11 @@ def plot_intervals(
         ax.plot(reference, y, "D", color="tab:orange", label=reference_label)
         ax.axvline(1.0, color="0.6", lw=0.8)
         ax.legend(fontsize=7)
+    if no_effect is not None:
+        ax.axvline(no_effect, color="0.6", lw=0.8)
     ax.set_yticks(y, list(names))
     ax.set_xlabel(xlabel)
+    fig.tight_layout()  # room for long method names left of the axes
     return _save(fig, path)
 
 

@@ -638,5 +638,6 @@ def _draw_ordering(_reproduction: Reproduction, table: Table, path: Path) -> Pat
         [f"{display(r['method'])} - {display(r['minus'])}" for r in pooled],
         [(r["point"], r["low"], r["high"]) for r in pooled],
         path,
-        "difference in mean episode reward, all categories (95% CI, paired)",
+        "reward difference, all categories (95% CI, paired)",
+        no_effect=0.0,
     )
