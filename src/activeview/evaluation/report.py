@@ -51,6 +51,12 @@ class EvaluationReport:
                 flat |= {f"{prefix}/{category}/{k}": v for k, v in metrics.scalars().items()}
         return flat
 
+    def episode_key(self) -> tuple[Any, ...]:
+        """What fixes the episodes evaluated: split, sampling seed, held-out share and the
+        count per category. Two reports with equal keys rolled out the same episodes."""
+        counts = tuple((name, m.episodes) for name, m in self.categories.items())
+        return self.split, self.seed, self.heldout_fraction, counts
+
     def renamed(self, policy: str, checkpoint: str | None = None) -> EvaluationReport:
         return dataclasses.replace(self, policy=policy, checkpoint=checkpoint or self.checkpoint)
 

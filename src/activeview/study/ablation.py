@@ -394,12 +394,6 @@ def episode_matrix(
     return np.stack(rows)
 
 
-def episode_key(report: EvaluationReport) -> tuple[Any, ...]:
-    """What fixes a report's episodes: split, sampling seed, held-out share, count per category."""
-    counts = tuple((name, m.episodes) for name, m in report.categories.items())
-    return report.split, report.seed, report.heldout_fraction, counts
-
-
 def baseline_difference(
     spec: AblationFile,
     name: str,
@@ -411,7 +405,7 @@ def baseline_difference(
     runs, reference = reports[name], reports.get(baseline, [])
     if not baseline or not runs or not reference:
         return None
-    if {episode_key(r) for r in (*runs, *reference)} != {episode_key(runs[0])}:
+    if {r.episode_key() for r in (*runs, *reference)} != {runs[0].episode_key()}:
         raise ConfigError(
             f"{name}: its runs and its baseline {baseline}'s were evaluated on other episodes "
             "than each other: evaluate every fit on the same ones"

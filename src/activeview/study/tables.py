@@ -459,12 +459,11 @@ ORDERING_STEPS = (
 
 
 def _episode_key(run: RunResult) -> tuple[Any, ...] | None:
-    """What fixes a run's episodes: split, sampling seed, held-out share, count (None: a
-    missing run or one without per-episode rewards)."""
-    report = run.report
-    if report is None or run.metrics().episode_rewards is None:
+    """The run's :meth:`EvaluationReport.episode_key`; None for a missing run or one without
+    per-episode rewards."""
+    if run.report is None or run.metrics().episode_rewards is None:
         return None
-    return report.split, report.seed, report.heldout_fraction, report.overall.episodes
+    return run.report.episode_key()
 
 
 def seed_differences(
