@@ -181,6 +181,35 @@ def test_paired_difference_needs_the_same_episodes() -> None:
         paired_difference(normal_scores(2, 3), normal_scores(2, 4))
 
 
+def test_paired_ratio_cancels_the_shared_episode_difficulty() -> None:
+    better, worse = shared_difficulty(3, 60, seed=0)
+    paired = ratio_to_reference(better, worse, paired=True)
+    unpaired = ratio_to_reference(better, worse)
+    assert paired.point == unpaired.point == pytest.approx(better.mean() / worse.mean())
+    assert 1.0 < paired.low < paired.point < paired.high
+    assert unpaired.low < 1.0
+    assert width(paired) < 0.2 * width(unpaired)
+    assert paired == ratio_to_reference(better, worse, paired=True)
+
+
+def test_paired_ratio_of_a_constant_factor_is_exact_and_keeps_seed_spread() -> None:
+    scores = np.abs(normal_scores(1, 50)) + 1.0
+    double = ratio_to_reference(2.0 * scores, scores, paired=True)
+    assert (double.point, double.low, double.high) == pytest.approx((2.0, 2.0, 2.0))
+    seeds = 2.0 * scores * np.array([[0.8], [1.0], [1.2]])  # the same mean, seeds far apart
+    spread = ratio_to_reference(seeds, scores, paired=True)
+    assert spread.low < 1.9 and spread.high > 2.1
+
+
+def test_paired_ratio_needs_the_same_episodes_and_the_hierarchical_scheme() -> None:
+    with pytest.raises(ValueError, match="scores have 3 episodes, reference_scores 4"):
+        ratio_to_reference(normal_scores(2, 3), normal_scores(2, 4), paired=True)
+    with pytest.raises(ValueError, match="scheme must be 'hierarchical', got 'stratified'"):
+        ratio_to_reference(
+            normal_scores(2, 3), normal_scores(2, 3), scheme="stratified", paired=True
+        )
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [

@@ -12,7 +12,8 @@ the points and intervals equal rliable's given the same index draws (rliable's
 Two policies evaluated on the same episodes (column j of both is one start and target) compare
 with :func:`paired_difference`: a crossed bootstrap (Owen 2007, "The pigeonhole bootstrap") that
 draws each policy's runs on their own and one set of episodes that both share, so an episode's
-difficulty, common to both, cancels out of the difference instead of widening its interval.
+difficulty, common to both, cancels out of the difference instead of widening its interval;
+``ratio_to_reference(..., paired=True)`` is the same bootstrap for a ratio of the two.
 
 Two resampling schemes, vectorised over replicates:
 
@@ -125,6 +126,34 @@ def _replicates(
     return out
 
 
+def _crossed_replicates(
+    x: np.ndarray,
+    ref: np.ndarray,
+    statistic: Callable[[np.ndarray], np.ndarray],
+    reps: int,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The statistic of ``reps`` crossed resamples of two (runs, episodes) arrays over the same
+    episodes: each array's runs drawn on their own, one set of episode columns shared by every
+    drawn run of both -> two (reps,) arrays."""
+    if x.shape[1] != ref.shape[1]:
+        raise ValueError(
+            f"paired scores need the same episodes: scores have {x.shape[1]} episodes, "
+            f"reference_scores {ref.shape[1]}"
+        )
+    episodes = x.shape[1]
+    chunk = max(1, _CHUNK // (x.size + ref.size))
+    ours, theirs = np.empty(reps), np.empty(reps)
+    for start in range(0, reps, chunk):
+        k = min(chunk, reps - start)
+        cols = rng.integers(episodes, size=(k, 1, episodes))
+        rows = rng.integers(x.shape[0], size=(k, x.shape[0], 1))
+        ref_rows = rng.integers(ref.shape[0], size=(k, ref.shape[0], 1))
+        ours[start : start + k] = statistic(x[rows, cols].reshape(k, -1))
+        theirs[start : start + k] = statistic(ref[ref_rows, cols].reshape(k, -1))
+    return ours, theirs
+
+
 def _interval(point: float, replicates: np.ndarray, confidence: float, n_runs: int) -> Interval:
     tail = (1.0 - confidence) / 2
     low, high = np.quantile(replicates, [tail, 1.0 - tail])
@@ -167,23 +196,34 @@ def ratio_to_reference(
     *,
     scheme: Scheme = "hierarchical",
     allow_missing: bool = False,
+    paired: bool = False,
 ) -> Interval:
     """Ratio statistic(scores) / statistic(reference_scores), e.g. to the Expert, with a CI.
 
-    The two score sets come from different policies, so they are resampled independently and
-    the interval is the percentile interval of the replicate ratios. ``n_runs`` counts the
-    runs of ``scores``.
+    By default the two score sets are resampled independently and the interval is the
+    percentile interval of the replicate ratios. ``paired`` is for two policies evaluated on the
+    same episodes (column j of both is one episode): the crossed bootstrap of
+    :func:`paired_difference`, so the interval leaves out the episodes' shared difficulty.
+    ``n_runs`` counts the runs of ``scores``.
     """
     _check_bootstrap(reps, confidence, scheme)
+    if paired and scheme != "hierarchical":
+        raise ValueError(
+            "a paired ratio resamples runs, then shared episodes: scheme must be "
+            f"'hierarchical', got {scheme!r}"
+        )
     fn = _statistic(statistic)
     x = _runs(scores, "scores", allow_missing)
     ref = _runs(reference_scores, "reference_scores", allow_missing)
     ref_point = fn(ref.ravel())
     if ref_point <= 0:
         raise ValueError(f"reference_scores must have a positive {statistic}, got {ref_point}")
-    rng_scores, rng_ref = np.random.default_rng(seed).spawn(2)
-    numerator = _replicates(x, fn, reps, rng_scores, scheme)
-    denominator = _replicates(ref, fn, reps, rng_ref, scheme)
+    if paired:
+        numerator, denominator = _crossed_replicates(x, ref, fn, reps, np.random.default_rng(seed))
+    else:
+        rng_scores, rng_ref = np.random.default_rng(seed).spawn(2)
+        numerator = _replicates(x, fn, reps, rng_scores, scheme)
+        denominator = _replicates(ref, fn, reps, rng_ref, scheme)
     return _interval(fn(x.ravel()) / ref_point, numerator / denominator, confidence, x.shape[0])
 
 
@@ -207,21 +247,5 @@ def paired_difference(
     fn = _statistic(statistic)
     x = _runs(scores, "scores", allow_missing)
     ref = _runs(reference_scores, "reference_scores", allow_missing)
-    if x.shape[1] != ref.shape[1]:
-        raise ValueError(
-            f"paired scores need the same episodes: scores have {x.shape[1]} episodes, "
-            f"reference_scores {ref.shape[1]}"
-        )
-    rng = np.random.default_rng(seed)
-    episodes = x.shape[1]
-    chunk = max(1, _CHUNK // (x.size + ref.size))
-    replicates = np.empty(reps)
-    for start in range(0, reps, chunk):
-        k = min(chunk, reps - start)
-        cols = rng.integers(episodes, size=(k, 1, episodes))
-        rows = rng.integers(x.shape[0], size=(k, x.shape[0], 1))
-        ref_rows = rng.integers(ref.shape[0], size=(k, ref.shape[0], 1))
-        replicates[start : start + k] = fn(x[rows, cols].reshape(k, -1)) - fn(
-            ref[ref_rows, cols].reshape(k, -1)
-        )
-    return _interval(fn(x.ravel()) - fn(ref.ravel()), replicates, confidence, x.shape[0])
+    ours, theirs = _crossed_replicates(x, ref, fn, reps, np.random.default_rng(seed))
+    return _interval(fn(x.ravel()) - fn(ref.ravel()), ours - theirs, confidence, x.shape[0])
