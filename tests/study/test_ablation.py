@@ -95,6 +95,26 @@ def test_rows_are_multiples_of_the_expert_on_the_same_episodes(tmp_path, scene_b
     assert len(table.header) == len(expert_row)
 
 
+def test_the_paired_ratio_draws_the_episodes_together_with_the_experts(tmp_path, scene_bank):
+    ablation = spec(tmp_path, f"  expert: {{config: {CONFIG}}}\n  random: {{config: {CONFIG}}}\n")
+    expert = evaluate(scene_bank, "expert", "test", 200, 0)
+    random = evaluate(scene_bank, "random", "test", 200, 0)
+    table = ablation_table(ablation, {"expert": [expert] * 3, "random": [random] * 3}, expert)
+    column = table.header.index("x Expert [95 % CI, paired]")
+    assert column == table.header.index("x Expert [95 % CI]") + 1
+    expert_row, random_row = table.rows
+    # the Expert against itself: its episodes cancel when paired, not when drawn independently
+    assert expert_row[column] == "1.00 [1.00, 1.00]" != expert_row[column - 1]
+    record = table.records[1]
+    assert random_row[column].startswith(random_row[column - 1].split(" [")[0] + " [")
+    assert record["x_expert_paired_low"] < record["x_expert"] < record["x_expert_paired_high"]
+    category = next(iter(expert.categories))
+    assert record[f"x_expert_{category}_paired_low"] <= record[f"x_expert_{category}"]
+    elsewhere = evaluate(scene_bank, "random", "test", 200, 1)  # other episodes than the Expert's
+    table = ablation_table(ablation, {"expert": [expert], "random": [elsewhere] * 3}, expert)
+    assert table.rows[1][column] == "n/a" and "x_expert_paired_low" not in table.records[1]
+
+
 def test_runs_evaluated_on_other_episodes_are_refused(tmp_path, scene_bank):
     ablation = spec(tmp_path)
     expert = evaluate(scene_bank, "expert", "test", 200, 0)

@@ -436,7 +436,7 @@ def ablation_table(
     rows, records = [], []
     for name, runs in reports.items():
         if not runs:
-            empty = 4 + len(categories) + paired
+            empty = 5 + len(categories) + paired
             rows.append((name, f"0/{len(spec.seeds)}", *("-",) * empty))
             continue
         difference = baseline_difference(spec, name, reports)
@@ -461,13 +461,15 @@ def ablation_table(
             )
             for c in categories
         ]
+        paired_ratios = expert_ratios_paired(spec, name, runs, expert)
         rows.append(
             (
                 name,
                 f"{len(runs)}/{len(spec.seeds)}",
                 reward.format(),
-                f"{ratio.point:.2f} [{ratio.low:.2f}, {ratio.high:.2f}]",
-                *(f"{r.point:.2f} [{r.low:.2f}, {r.high:.2f}]" for r in per_category),
+                format_ratio(ratio),
+                format_ratio(paired_ratios[None]) if paired_ratios else "n/a",
+                *(format_ratio(r) for r in per_category),
                 failure.format(digits=3),
                 f"{failure.mean / max(expert.overall.failure_rate, 1e-9):.2f}",
                 *((format_difference(difference, spec.levers[name].baseline),) if paired else ()),
@@ -482,6 +484,7 @@ def ablation_table(
                 "x_expert": ratio.point,
                 "x_expert_low": ratio.low,
                 "x_expert_high": ratio.high,
+                **paired_ratio_record(paired_ratios),
                 **{f"x_expert_{c}": r.point for c, r in zip(categories, per_category, strict=True)},
                 "failure_rate": failure.mean,
                 "failure_x_expert": failure.mean / max(expert.overall.failure_rate, 1e-9),
@@ -493,6 +496,7 @@ def ablation_table(
         "seeds",
         "reward (mean ± sd over seeds)",
         "x Expert [95 % CI]",
+        "x Expert [95 % CI, paired]",
         *(f"{c} x Expert" for c in categories),
         "failure rate",
         "failure x Expert",
@@ -503,6 +507,11 @@ def ablation_table(
         f"{expert.overall.reward_mean:.2f}, failure rate {expert.overall.failure_rate:.3f}.",
         f"Intervals: {boot.confidence:.0%} hierarchical bootstrap over seeds and episodes "
         f"({boot.reps} resamples), the Expert resampled independently.",
+        "x Expert [95 % CI, paired]: the same ratio, its interval drawing the row's seeds on "
+        "their own and the episodes together with the Expert's (a paired, crossed bootstrap), "
+        "so an episode's difficulty, shared by both, leaves the interval; per category in the "
+        "CSV (x_expert_<category>_paired_low / _high); n/a where the row's episodes are not "
+        "the Expert's.",
         *(
             (
                 "reward - baseline row: the difference in mean reward from the row it names, "
@@ -522,6 +531,40 @@ def ablation_table(
         tuple(records),
         notes,
     )
+
+
+def expert_ratios_paired(
+    spec: AblationFile, name: str, runs: Sequence[EvaluationReport], expert: EvaluationReport
+) -> dict[str | None, Interval]:
+    """Row ``name``'s x Expert overall (key None) and per category, paired on the shared
+    episodes; empty when its runs were evaluated on other episodes than the Expert."""
+    if {r.episode_key() for r in runs} != {expert.episode_key()}:
+        return {}
+    boot = spec.bootstrap
+    return {
+        category: ratio_to_reference(
+            episode_matrix(runs, category, name),
+            episode_matrix([expert], category),
+            "mean",
+            boot.reps,
+            boot.confidence,
+            boot.seed,
+            paired=True,
+        )
+        for category in (None, *expert.categories)
+    }
+
+
+def format_ratio(ratio: Interval) -> str:
+    return f"{ratio.point:.2f} [{ratio.low:.2f}, {ratio.high:.2f}]"
+
+
+def paired_ratio_record(ratios: Mapping[str | None, Interval]) -> dict[str, float]:
+    record = {}
+    for category, ratio in ratios.items():
+        stem = "x_expert" if category is None else f"x_expert_{category}"
+        record |= {f"{stem}_paired_low": ratio.low, f"{stem}_paired_high": ratio.high}
+    return record
 
 
 def format_difference(difference: Interval | None, baseline: str) -> str:
