@@ -212,9 +212,11 @@ def test_quickstart_reuses_a_built_world_and_writes_the_results(
         summary = stdout[stdout.index(f"protocol {protocol} (") :]
         assert all(name in summary for name in results)
         random_row = next(line for line in summary.splitlines() if line.startswith("random "))
-        (interval,) = re.findall(r"(\d+\.\d+) \[(\d+\.\d+), (\d+\.\d+)\]", random_row)
-        point, low, high = map(float, interval)  # x Expert with its bootstrap interval
-        assert low <= point <= high and low < high
+        # x Expert with its bootstrap interval, then the same ratio paired on the episodes
+        independent, paired = re.findall(r"(\d+\.\d+) \[(\d+\.\d+), (\d+\.\d+)\]", random_row)
+        for point, low, high in (map(float, interval) for interval in (independent, paired)):
+            assert low <= point <= high and low < high
+        assert independent[0] == paired[0]
     for name in ("reward_histograms.png", "reward_histograms_train_heldout.png"):
         assert (out / name).is_file()
     for name in ("expert_episode.png", "reward_map.png"):

@@ -161,26 +161,32 @@ def train_decision_transformers(
 
 def format_summary(protocol: str, results: dict[str, EvaluationReport]) -> str:
     """The protocol, then one line per policy: overall reward, its ratio to the Expert with a
-    95 % bootstrap interval over the episodes, and the failure rate."""
-    expert = results["expert"].overall
+    95 % bootstrap interval over the episodes, the same interval paired on the shared episodes,
+    and the failure rate."""
+    expert = results["expert"]
     rows = [
         f"protocol {protocol} ({PROTOCOLS[protocol]})",
-        f"{'policy':<18} {'reward':>13} {'x expert [95 % CI]':>20} {'failure':>7}",
+        f"{'policy':<18} {'reward':>13} {'x expert [95 % CI]':>20} {'paired [95 % CI]':>18} "
+        f"{'failure':>7}",
     ]
     for name, report in results.items():
         m = report.overall
         reward = f"{m.reward_mean:.2f} ± {m.reward_std:.2f}"
+        same = report.episode_key() == expert.episode_key()
         rows.append(
-            f"{name:<18} {reward:>13} {expert_ratio_text(m, expert):>20} {m.failure_rate:>7.3f}"
+            f"{name:<18} {reward:>13} {expert_ratio_text(m, expert.overall):>20} "
+            f"{expert_ratio_text(m, expert.overall, paired=True) if same else 'n/a':>18} "
+            f"{m.failure_rate:>7.3f}"
         )
     return "\n".join(rows)
 
 
-def expert_ratio_text(metrics: Metrics, expert: Metrics) -> str:
-    """``1.13 [1.06, 1.21]``: mean reward over the Expert's, episodes resampled (2000 times)."""
+def expert_ratio_text(metrics: Metrics, expert: Metrics, paired: bool = False) -> str:
+    """``1.13 [1.06, 1.21]``: mean reward over the Expert's, episodes resampled (2000 times);
+    ``paired``: the two drawn together, for policies evaluated on the same episodes."""
     if metrics is expert or metrics.episode_rewards is None or expert.episode_rewards is None:
         return f"{metrics.reward_mean / expert.reward_mean:.2f}"
     ratio = ratio_to_reference(
-        np.asarray([metrics.episode_rewards]), np.asarray([expert.episode_rewards])
+        np.asarray([metrics.episode_rewards]), np.asarray([expert.episode_rewards]), paired=paired
     )
     return f"{ratio.point:.2f} [{ratio.low:.2f}, {ratio.high:.2f}]"
