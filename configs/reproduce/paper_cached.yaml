@@ -27,6 +27,11 @@ evaluation: {split: test, episodes: 1000, seed: 0}
 # rows are read from those fits' offline stages, evaluated at the stage's best-validation
 # checkpoint as their own fits would be, instead of 9 fits of their own (README).
 offline_from_online: true
+# A sitting starts its longest fits first (seconds per fit in the 69 min 47 s bathroom sitting:
+# DT-Online-Random 554-663, DT-Online-Expert 599-632, CQL-SAC-Online 459-461, SAC 403-421,
+# CQL-DQN-Online 265-275, DQN 243-246), then the rest by gradient updates. By updates alone
+# the DTs (5750 against SAC's 10,100) started last and the sitting ended on one running alone.
+start_first: [dt-online-random, dt-online-expert, cql-sac-online, sac, cql-dqn-online, dqn]
 bootstrap: {reps: 2000, seed: 0}
 overrides:
   all:

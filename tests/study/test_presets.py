@@ -105,7 +105,13 @@ class RecordingLauncher:
 def test_a_sitting_starts_the_fits_with_the_most_gradient_updates_first(dataset, tmp_path):
     preset = load_preset(
         "paper_cached",
-        {"dataset": dataset, "seeds": [0], "categories": ["kitchen"], "offline_from_online": False},
+        {
+            "dataset": dataset,
+            "seeds": [0],
+            "categories": ["kitchen"],
+            "offline_from_online": False,
+            "start_first": [],
+        },
     )
     fits = [run for run in plan_runs(preset) if run.config is not None]
     updates = {run.method: gradient_updates(run) for run in fits}
@@ -122,6 +128,25 @@ def test_a_sitting_starts_the_fits_with_the_most_gradient_updates_first(dataset,
         fits, key=lambda run: run.method
     )
     assert order == sorted(order, reverse=True) and launcher.fits[-1].method == "reinforce"
+
+
+def test_a_presets_start_first_methods_start_first_in_its_order(dataset, tmp_path):
+    preset = load_preset("paper_cached", {"dataset": dataset, "categories": ["kitchen"]})
+    assert preset.start_first[:2] == ("dt-online-random", "dt-online-expert")
+    fits = [run for run in plan_runs(preset) if run.config is not None]
+    launcher = RecordingLauncher()
+    execute(fits, preset, dataset, None, tmp_path / "logs", launcher, report=lambda line: None)
+    methods = [run.method for run in launcher.fits]
+    listed = len(preset.start_first) * 3  # three seeds of each
+    assert methods[:listed] == [m for m in preset.start_first for _ in range(3)]
+    rest = launcher.fits[listed:]
+    assert [gradient_updates(r) for r in rest] == sorted(
+        (gradient_updates(r) for r in rest), reverse=True
+    )
+    with pytest.raises(
+        UserError, match="start_first: 'dt-offlin' is not a trained method of this preset: use "
+    ):
+        load_preset("paper_cached", {"dataset": dataset, "start_first": ["dt-offlin"]})
 
 
 def pairs_of(run) -> dict[str, str]:

@@ -144,6 +144,7 @@ class Preset:
     gpus: tuple[int, ...] | None = None  # local workers' devices; None = every visible one
     slurm: SlurmConfig = field(default_factory=SlurmConfig)
     offline_from_online: bool = False
+    start_first: tuple[str, ...] = ()  # trained methods a sitting starts first, in this order
 
 
 @dataclass(frozen=True)
@@ -259,6 +260,11 @@ class PresetFile:
             of its own: the same updates, evaluated at the offline stage's best-validation
             checkpoint, as its own fit would be. The two configs and overrides must agree
             outside the online stage (checked). Default false: every method its own fit.
+        start_first: trained methods whose fits a sitting starts before the others, in this
+            order; the rest follow with the most gradient updates first. Updates do not weigh
+            alike across methods (a DT update costs about twice a SAC one), so a preset lists
+            its longest fits here, as measured, and the sitting does not end on one of them
+            running alone. Default: none, every fit by its gradient updates.
     """
 
     dataset: str
@@ -277,9 +283,19 @@ class PresetFile:
     gpus: tuple[int, ...] | None = None
     slurm: SlurmConfig = field(default_factory=SlurmConfig)
     offline_from_online: bool = False
+    start_first: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         _check_names(self.methods, "methods", tuple(METHOD_NAMES))
+        trained = [m for m in self.methods if m in LEARNED_METHODS]
+        for method in self.start_first:
+            if method not in trained:
+                raise ValueError(
+                    f"start_first: {method!r} is not a trained method of this preset: "
+                    f"use {', '.join(trained)}"
+                )
+        if len(set(self.start_first)) < len(self.start_first):
+            raise ValueError("start_first lists a method twice")
         if self.launcher not in LAUNCHERS:
             raise ValueError(f"unknown launcher {self.launcher!r}: use {', '.join(LAUNCHERS)}")
         if self.gpus is not None and (not self.gpus or min(self.gpus) < 0):
@@ -354,6 +370,7 @@ def _resolve(path: Path, spec: PresetFile) -> Preset:
         gpus=spec.gpus,
         slurm=spec.slurm,
         offline_from_online=spec.offline_from_online,
+        start_first=spec.start_first,
     )
 
 
@@ -541,8 +558,8 @@ def gradient_updates(run: PlannedRun) -> int:
     """The gradient updates of a planned fit: ``trainer.max_epochs`` x ``data.steps_per_epoch``
     as its config and then its arguments set them (unbounded epochs count as the most).
 
-    A sitting starts its fits in decreasing order of this, so that the short ones fill its end
-    instead of a long one running on alone.
+    A sitting starts its fits in decreasing order of this after a preset's ``start_first``
+    (:func:`start_order`).
     """
     assert run.config is not None
     config = load_yaml(run.config)
@@ -558,6 +575,14 @@ def gradient_updates(run: PlannedRun) -> int:
             values[key] = value
     epochs, steps = (int(value) for value in values.values())
     return sys.maxsize if epochs < 0 else epochs * steps
+
+
+def start_order(fits: Sequence[PlannedRun], first: Sequence[str]) -> list[PlannedRun]:
+    """The order a sitting starts ``fits`` in: the methods of ``first`` in that order, then the
+    rest with the most gradient updates first, so that short fits fill the sitting's end
+    instead of a long one running on alone."""
+    rank = {method: index for index, method in enumerate(first)}
+    return sorted(fits, key=lambda run: (rank.get(run.method, len(rank)), -gradient_updates(run)))
 
 
 def _planned(

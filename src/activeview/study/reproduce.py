@@ -42,10 +42,10 @@ from activeview.study.presets import (
     PlannedRun,
     Preset,
     ablation_observation,
-    gradient_updates,
     plan_runs,
     run_config_hash,
     run_name,
+    start_order,
     table_observation,
 )
 from activeview.study.results import Reproduction, RunResult
@@ -218,8 +218,8 @@ def execute(
     launcher: Launcher,
     report: Callable[[str], None] = print,
 ) -> list[Outcome]:
-    """Run every planned run: reference policies first, then the fits through ``launcher``,
-    those with the most gradient updates first, then the offline stages of finished fits."""
+    """Run every planned run: reference policies first, then the fits through ``launcher`` in
+    :func:`start_order`, then the offline stages of finished fits."""
     logs.mkdir(parents=True, exist_ok=True)
     outcomes = []
     total = len(runs)
@@ -236,7 +236,7 @@ def execute(
         if run.is_reference:
             done(run_reference(run, preset, dataset, store))
     fits = [run for run in runs if run.config is not None]
-    for outcome in launcher.launch(sorted(fits, key=gradient_updates, reverse=True), store, logs):
+    for outcome in launcher.launch(start_order(fits, preset.start_first), store, logs):
         done(outcome)
     stages = [run for run in runs if run.source is not None]
     if stages:
