@@ -18,7 +18,7 @@ from activeview.study.presets import (
     observation_tag,
     plan_runs,
 )
-from activeview.study.reproduce import execute
+from activeview.study.reproduce import execute, reference_or_fit_hash
 from activeview.utils.errors import UserError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -147,6 +147,20 @@ def test_a_presets_start_first_methods_start_first_in_its_order(dataset, tmp_pat
         UserError, match="start_first: 'dt-offlin' is not a trained method of this preset: use "
     ):
         load_preset("paper_cached", {"dataset": dataset, "start_first": ["dt-offlin"]})
+
+
+def test_the_ordering_preset_plans_paper_cacheds_own_runs_of_its_methods(dataset):
+    full = load_preset("paper_cached", {"dataset": dataset})
+    ordering = load_preset("paper_cached_ordering", {"dataset": dataset})
+    assert (ordering.experiment, ordering.tracking_root) == (full.experiment, full.tracking_root)
+    assert set(ordering.methods) < set(full.methods)
+
+    def hashes(preset):
+        return {run.key: reference_or_fit_hash(run, preset.evaluation) for run in plan_runs(preset)}
+
+    theirs, ours = hashes(full), hashes(ordering)
+    assert len(ours) == 3 * 4 * len(ordering.methods)
+    assert {key: theirs[key] for key in ours} == ours  # a finished run of one is one of the other
 
 
 def pairs_of(run) -> dict[str, str]:
