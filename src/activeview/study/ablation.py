@@ -431,7 +431,6 @@ def ablation_table(
     A ``stem`` other than the headline's names the table ``ablation_<stem>``."""
     categories = tuple(expert.categories)
     boot = spec.bootstrap
-    reference = episode_matrix([expert], None)
     paired = any(lever.baseline for lever in spec.levers.values())
     rows, records = [], []
     for name, runs in reports.items():
@@ -442,26 +441,11 @@ def ablation_table(
         difference = baseline_difference(spec, name, reports)
         reward = SeedSummary(tuple(r.overall.reward_mean for r in runs), len(spec.seeds))
         failure = SeedSummary(tuple(r.overall.failure_rate for r in runs), len(spec.seeds))
-        ratio = ratio_to_reference(
-            episode_matrix(runs, None, name),
-            reference,
-            "mean",
-            boot.reps,
-            boot.confidence,
-            boot.seed,
-        )
-        per_category = [
-            ratio_to_reference(
-                episode_matrix(runs, c, name),
-                episode_matrix([expert], c),
-                "mean",
-                boot.reps,
-                boot.confidence,
-                boot.seed,
-            )
-            for c in categories
-        ]
-        paired_ratios = expert_ratios_paired(spec, name, runs, expert)
+        ratios = expert_ratios(spec, name, runs, expert)
+        ratio, per_category = ratios[None], [ratios[c] for c in categories]
+        paired_ratios = {}
+        if {r.episode_key() for r in runs} == {expert.episode_key()}:
+            paired_ratios = expert_ratios(spec, name, runs, expert, paired=True)
         rows.append(
             (
                 name,
@@ -533,13 +517,15 @@ def ablation_table(
     )
 
 
-def expert_ratios_paired(
-    spec: AblationFile, name: str, runs: Sequence[EvaluationReport], expert: EvaluationReport
+def expert_ratios(
+    spec: AblationFile,
+    name: str,
+    runs: Sequence[EvaluationReport],
+    expert: EvaluationReport,
+    paired: bool = False,
 ) -> dict[str | None, Interval]:
-    """Row ``name``'s x Expert overall (key None) and per category, paired on the shared
-    episodes; empty when its runs were evaluated on other episodes than the Expert."""
-    if {r.episode_key() for r in runs} != {expert.episode_key()}:
-        return {}
+    """Row ``name``'s x Expert overall (key None) and per category; ``paired`` draws the
+    Expert's episodes together with the row's (they must be the same episodes)."""
     boot = spec.bootstrap
     return {
         category: ratio_to_reference(
@@ -549,7 +535,7 @@ def expert_ratios_paired(
             boot.reps,
             boot.confidence,
             boot.seed,
-            paired=True,
+            paired=paired,
         )
         for category in (None, *expert.categories)
     }
