@@ -362,7 +362,7 @@ def test_a_missing_dataset_names_it_and_the_build_command(tmp_path):
 
 
 def test_an_unknown_preset_names_the_shipped_ones():
-    shipped = "paper, paper_cached, smoke, tiny"
+    shipped = "paper, paper_cached, paper_cached_ordering, smoke, tiny"
     with pytest.raises(UserError, match=rf"unknown preset 'smok': use one of {shipped}"):
         load_preset("smok")
     with pytest.raises(UserError, match=r"preset file nowhere/p.yaml does not exist"):
