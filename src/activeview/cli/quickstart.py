@@ -186,7 +186,6 @@ def expert_ratio_text(metrics: Metrics, expert: Metrics, paired: bool = False) -
     ``paired``: the two drawn together, for policies evaluated on the same episodes."""
     if metrics is expert or metrics.episode_rewards is None or expert.episode_rewards is None:
         return f"{metrics.reward_mean / expert.reward_mean:.2f}"
-    ratio = ratio_to_reference(
+    return ratio_to_reference(
         np.asarray([metrics.episode_rewards]), np.asarray([expert.episode_rewards]), paired=paired
-    )
-    return f"{ratio.point:.2f} [{ratio.low:.2f}, {ratio.high:.2f}]"
+    ).text()

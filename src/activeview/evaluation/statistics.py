@@ -49,6 +49,10 @@ class Interval:
     high: float
     n_runs: int  # runs used, after dropping missing ones
 
+    def text(self) -> str:
+        """``1.47 [1.37, 1.59]``: the point and its bounds, two decimals, as the tables print."""
+        return f"{self.point:.2f} [{self.low:.2f}, {self.high:.2f}]"
+
 
 def _iqm_rows(x: np.ndarray) -> np.ndarray:
     # scipy cuts floor(n / 4) scores from each end, as rliable's aggregate_iqm

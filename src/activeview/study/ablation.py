@@ -451,9 +451,9 @@ def ablation_table(
                 name,
                 f"{len(runs)}/{len(spec.seeds)}",
                 reward.format(),
-                format_ratio(ratio),
-                format_ratio(paired_ratios[None]) if paired_ratios else "n/a",
-                *(format_ratio(r) for r in per_category),
+                ratio.text(),
+                paired_ratios[None].text() if paired_ratios else "n/a",
+                *(r.text() for r in per_category),
                 failure.format(digits=3),
                 f"{failure.mean / max(expert.overall.failure_rate, 1e-9):.2f}",
                 *((format_difference(difference, spec.levers[name].baseline),) if paired else ()),
@@ -539,10 +539,6 @@ def expert_ratios(
         )
         for category in (None, *expert.categories)
     }
-
-
-def format_ratio(ratio: Interval) -> str:
-    return f"{ratio.point:.2f} [{ratio.low:.2f}, {ratio.high:.2f}]"
 
 
 def paired_ratio_record(ratios: Mapping[str | None, Interval]) -> dict[str, float]:
