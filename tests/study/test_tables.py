@@ -200,6 +200,28 @@ def test_the_paper_comparison_is_in_ratios_to_the_expert():
     assert record["ratio"] == pytest.approx(2.0) and record["paper_ratio"] == pytest.approx(paper)
 
 
+def test_the_paper_comparison_gives_failure_rates_beside_the_expert_s():
+    # Expert: half its episodes fail in each category; the DT: a quarter in one, none in the other.
+    runs = [result("expert", c, s, [0.0, 2.0]) for c in ("bathroom", "kitchen") for s in (0, 1)]
+    runs += [result("dt-online-expert", "bathroom", s, [0.2, 3.0, 3.0, 3.0]) for s in (0, 1)]
+    runs += [result("dt-online-expert", "kitchen", s, [3.0, 3.0]) for s in (0, 1)]
+    runs += [result("random", "bathroom", s, [0.0, 1.0]) for s in (0, 1)]
+    runs += [missing("random", "kitchen", s) for s in (0, 1)]
+    methods = ["random", "expert", "dt-online-expert"]
+    table = paper_comparison(
+        reproduction(runs, methods, categories=("bathroom", "kitchen")), BOOTSTRAP
+    )
+    assert cell(table, "Expert", "failure rate") == "0.500"
+    assert cell(table, "Expert", "x Expert's failures") == "1.00x"
+    assert cell(table, "DT-Online-Expert", "failure rate") == "0.125"
+    assert cell(table, "DT-Online-Expert", "x Expert's failures") == "0.25x"
+    assert cell(table, "Random", "failure rate") == "missing"  # no kitchen run
+    (record,) = [
+        r for r in table.records if (r["method"], r["category"]) == ("dt-online-expert", "bathroom")
+    ]
+    assert record["failure_rate"] == pytest.approx(0.25)
+
+
 def test_write_tables_writes_markdown_csv_and_png_of_every_table(tmp_path):
     methods = ["random", "expert", "dt-online-random", "dt-online-expert", "oracle"]
     rng = np.random.default_rng(0)

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from activeview.evaluation.figures import plot_grouped_bars, plot_intervals, plot_reward_histograms
-from activeview.evaluation.metrics import Histogram
+from activeview.evaluation.metrics import FAILURE_RETURN, Histogram
 from activeview.evaluation.statistics import Interval, interval_estimate, ratio_to_reference
 from activeview.study.paper import (
     ABLATION_VARIANTS,
@@ -383,24 +383,38 @@ def paper_comparison(reproduction: Reproduction, bootstrap: BootstrapConfig) -> 
     ours_mean = {m: _mean_ratio(ours[m].values()) for m in methods}
     paper_mean = {m: float(np.mean(list(paper[m].values()))) for m in methods}
     ours_rank, paper_rank = _ranks(ours_mean), _ranks(paper_mean)
-    header = ("method", *categories, "mean", "rank")
+    failures = {m: {c: _failure_rate(reproduction, m, c) for c in categories} for m in methods}
+    failure_mean = {m: _mean_or_nan(failures[m].values()) for m in methods}
+    header = ("method", *categories, "mean", "rank", "failure rate", "x Expert's failures")
     rows, records = [], []
     for method in methods:
         row = [display(method)]
         for category in categories:
             ratio = ours[method][category]
             row.append(f"{_format_ratio(ratio)} / {paper[method][category]:.2f}")
-            records.append(_ratio_record(method, category, ratio, paper[method][category]))
+            records.append(
+                _ratio_record(method, category, ratio, paper[method][category])
+                | {"failure_rate": failures[method][category]}
+            )
         mean = ours_mean[method]
         row.append(f"{'missing' if np.isnan(mean) else f'{mean:.2f}'} / {paper_mean[method]:.2f}")
         row.append(f"{ours_rank.get(method, '-')} / {paper_rank[method]}")
-        records.append(_ratio_record(method, "mean", Ratio(mean), paper_mean[method]))
+        failure, expert_failure = failure_mean[method], failure_mean.get("expert", float("nan"))
+        row.append("missing" if np.isnan(failure) else f"{failure:.3f}")
+        row.append(_format_share(failure / expert_failure if expert_failure > 0 else float("nan")))
+        records.append(
+            _ratio_record(method, "mean", Ratio(mean), paper_mean[method])
+            | {"failure_rate": failure}
+        )
         rows.append(tuple(row))
     notes = [
         "ours / the paper's Table I: mean episode reward over the Expert's in the same category "
         "(absolute rewards do not transfer between worlds); ours with its 95% bootstrap interval "
         "where per-episode rewards are recorded",
         "rank: by the mean ratio over the categories, 1 = best (ours / paper)",
+        f"failure rate: share of episodes with a return below {FAILURE_RETURN}, the mean over "
+        "categories of the mean over seeds (ours only: the paper gives no failure rates per "
+        "method); x Expert's: over the Expert's",
         *_missing_notes([r for m in methods for c in categories for r in reproduction.runs(m, c)]),
     ]
     return Table(
@@ -411,6 +425,22 @@ def paper_comparison(reproduction: Reproduction, bootstrap: BootstrapConfig) -> 
         tuple(records),
         tuple(notes),
     )
+
+
+def _failure_rate(reproduction: Reproduction, method: str, category: str) -> float:
+    """The mean over seeds of ``method``'s failure rate in ``category``; NaN without a run."""
+    summary = seed_summary(reproduction.runs(method, category), _metric("failure_rate"))
+    return float("nan") if summary.n == 0 else summary.mean
+
+
+def _mean_or_nan(values: Iterable[float]) -> float:
+    """The mean; NaN when any value is NaN (a category without a run) or there are none."""
+    values = list(values)
+    return float(np.mean(values)) if values else float("nan")
+
+
+def _format_share(value: float) -> str:
+    return "missing" if np.isnan(value) else f"{value:.2f}x"
 
 
 def _mean_ratio(ratios: Iterable[Ratio | None]) -> float:
