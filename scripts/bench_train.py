@@ -31,10 +31,11 @@ Nature CNN (``PixelEncoderFactory(feature_size=128)``), activeview RGB 3x64x64 p
 repeats. Each ``--variant`` adds an activeview contestant with its own settings: a name of
 ``NAMED_VARIANTS`` or LABEL=JSON, a JSON object of ``precision`` (Lightning's
 trainer.precision), ``observation`` (ObservationConfig fields; ``rgb``/``depth`` dicts of
-ImageEncoderConfig fields), ``channels_last``, ``compile``, ``threads`` (``--threads`` sets
-every contestant's), ``dropout`` (the transformer's, 0.1 as d3rlpy's) and
-``prune_last_block`` (the DT's last block at the observation tokens alone). The last line is
-``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the defaults. Each
+ImageEncoderConfig fields; ``channels_last: false`` stacks the views NCHW), ``compile``,
+``threads`` (``--threads`` sets every contestant's), ``dropout`` (the transformer's, 0.1 as
+d3rlpy's) and ``prune_last_block`` (the DT's last block at the observation tokens alone).
+The last line is ``anchor ratio: <activeview / d3rlpy>x`` of the median windows/s of the
+defaults. Each
 contestant's floating-point operations per update are counted as ``--config`` counts them; a
 variant's line gives beside its ratio the one its work would allow at d3rlpy's own GFLOP/s
 (fewer operations, or the same ones done faster?). The ``no-images`` variant, without image
@@ -342,7 +343,6 @@ class Variant:
 
     precision: str = ANCHOR_PRECISION
     observation: ObservationConfig = ObservationConfig()
-    channels_last: bool = False
     compile: bool = False
     threads: int | None = None
     dropout: float = DTConfig.dropout
@@ -354,6 +354,16 @@ FAST_ENCODER = {"stem_stride": 4, "channels": [16, 32, 64]}
 NAMED_VARIANTS = {
     "fast-encoders": {
         "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER}
+    },
+    # The views stacked NCHW, as before observation.channels_last.
+    "defaults-nchw": {"observation": {"channels_last": False}},
+    "fast-encoders-nchw": {
+        "observation": {
+            "fuse_rgbd": True,
+            "rgb": FAST_ENCODER,
+            "depth": FAST_ENCODER,
+            "channels_last": False,
+        }
     },
     "fast-encoders-pruned": {
         "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER},
@@ -467,11 +477,6 @@ def activeview_contestant(
     parameters = sum(p.numel() for p in module.parameters())
     module.to(device)
     batch = to_device(anchor_batch(np.random.default_rng(seed)), device)
-    if variant.channels_last:
-        module = module.to(memory_format=torch.channels_last)
-        for key in ("rgb", "depth"):  # (B, K, C, H, W): channels last per view
-            flat = batch[key].flatten(0, 1).contiguous(memory_format=torch.channels_last)
-            batch[key] = flat.unflatten(0, batch[key].shape[:2])
     if variant.compile:
         module.model = torch.compile(module.model)
     optimizers = module.configure_optimizers()

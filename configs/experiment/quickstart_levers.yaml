@@ -21,6 +21,7 @@ model:
     observation:
       rgb: {image_size: 32, channels: [16, 32, 64]}
       depth: {image_size: 32, channels: [16, 32, 64]}
+      channels_last: false   # as quickstart.yaml
 data:
   dataset: data/quickstart
   behaviour: expert

@@ -31,6 +31,7 @@ overrides:
     model.init_args.observation.rgb.channels: [16, 32, 64]
     model.init_args.observation.depth.image_size: 32
     model.init_args.observation.depth.channels: [16, 32, 64]
+    model.init_args.observation.channels_last: false   # NCHW is faster at 32 px
     data.buffer_size: 500
     data.steps_per_epoch: 20
     data.val_episodes: 50

@@ -180,6 +180,32 @@ def test_a_padding_free_stem_reads_raw_views_with_the_same_function_and_gradient
     assert not padded.folds_normalisation
 
 
+@pytest.mark.parametrize(("stem_stride", "fuse_rgbd"), [(2, False), (4, True)])
+def test_channels_last_views_give_the_nchw_function_and_gradients(
+    stem_stride: int, fuse_rgbd: bool
+) -> None:
+    image = ImageEncoderConfig(
+        channels=(8, 16), image_size=16, features=16, stem_stride=stem_stride
+    )
+    obs = observations(3, hw=(16, 16))
+    outputs, grads = [], []
+    for channels_last in (True, False):
+        torch.manual_seed(0)
+        config = ObservationConfig(
+            rgb=image, depth=image, fuse_rgbd=fuse_rgbd, channels_last=channels_last
+        )
+        encoder = ObservationEncoder(config, EMBED)
+        views = encoder._stack([obs["rgb"], obs["depth"]], 16)
+        assert views.shape == (3, 4, 16, 16)
+        assert views.is_contiguous(memory_format=torch.channels_last) == channels_last
+        tokens = encoder(obs)
+        outputs.append(tokens)
+        grads.append(torch.autograd.grad(tokens.square().sum(), list(encoder.parameters())))
+    torch.testing.assert_close(outputs[0], outputs[1], rtol=1e-5, atol=1e-5)
+    for last, first in zip(*grads, strict=True):
+        torch.testing.assert_close(last, first, rtol=1e-3, atol=1e-4)
+
+
 def test_fused_rgbd_is_one_encoder_that_sees_both_views() -> None:
     torch.manual_seed(0)
     fused = ObservationEncoder(replace(tiny_observation(), fuse_rgbd=True), EMBED).eval()

@@ -3,6 +3,7 @@
 import importlib.util
 import re
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -94,6 +95,9 @@ def test_every_named_anchor_variant_parses_and_no_images_has_no_image_encoder(mo
     pruned = variants["fast-encoders-pruned"]
     assert pruned.prune_last_block and not variants["fast-encoders"].prune_last_block
     assert pruned.observation == variants["fast-encoders"].observation
+    nchw = variants["fast-encoders-nchw"].observation
+    assert replace(nchw, channels_last=True) == variants["fast-encoders"].observation
+    assert not variants["defaults-nchw"].observation.channels_last
     bare = variants["no-images"].observation
     assert bare.rgb is None and bare.depth is None and bare.target is not None
     with pytest.raises(SystemExit, match="--variant absent: use LABEL=JSON"):

@@ -132,6 +132,13 @@ class ObservationConfig:
     ``fuse_rgbd``: with both views on, one encoder built from ``rgb`` reads the RGB-D stack (4
     channels; ``depth`` then only switches depth on), half the image work of two encoders.
     ``false`` gives each view its own encoder (the paper's layout).
+
+    ``channels_last``: the views are stacked channels-last (NHWC) for the image encoders, whose
+    convolutions then run in that layout. The same function, rounded differently. On CPU it
+    trains the default encoders (64 px, widths 32-64-64-128) 1.4-1.5x faster; with narrower or
+    smaller encoders the group norms' slower channels-last kernels outweigh the convolutions'
+    gain, so the 32 px quickstart configs set false (NCHW, the layout of every end-to-end fit
+    before this key existed). Measured by scripts/bench_train.py (README, *Benchmarks*).
     """
 
     rgb: ImageEncoderConfig | None = field(default_factory=ImageEncoderConfig)
@@ -140,6 +147,7 @@ class ObservationConfig:
     target_class: bool = True
     max_depth: float = 10.0
     fuse_rgbd: bool = False
+    channels_last: bool = True
 
     def __post_init__(self) -> None:
         if self.rgb is None and self.depth is None and self.target is None:
@@ -499,14 +507,18 @@ class ObservationEncoder(nn.Module):
         """Raw views (uint8 RGB, depth in metres) stacked on channels, depth clipped in place.
 
         One cast-copy per pixel, into the compute dtype (autocast's bf16 if on), or float32
-        for views that the encoder must resize first.
+        for views that the encoder must resize first; (N, C, H, W), channels-last in memory if
+        ``config.channels_last``.
         """
         n, _, height, width = views[0].shape
         dtype = self.project.weight.dtype
         if (height, width) == (size, size):
             dtype = compute_dtype(views[0].device, dtype)
         channels = sum(view.shape[1] for view in views)
-        out = views[0].new_empty((n, channels, height, width), dtype=dtype)
+        if self.config.channels_last:
+            out = views[0].new_empty((n, height, width, channels), dtype=dtype).permute(0, 3, 1, 2)
+        else:
+            out = views[0].new_empty((n, channels, height, width), dtype=dtype)
         first = 0
         for view in views:
             part = out[:, first : first + view.shape[1]]
