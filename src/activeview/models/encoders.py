@@ -38,7 +38,8 @@ class ImageEncoderConfig:
     strides above 2, a 3x3 conv below), each later one by 2. The default is the encoder every
     checkpoint so far was trained with; ``stem_stride: 4, channels: [16, 32, 64]`` (with
     ``observation.fuse_rgbd``) does a twentieth of its convolution work at 64 px
-    (scripts/bench_train.py --anchor d3rlpy), its policy quality not yet measured.
+    (scripts/bench_train.py --anchor d3rlpy) with the same policy on the quickstart, 3 seeds
+    (configs/ablation/quickstart_levers.yaml).
     ``pretrained`` loads timm's weights from the local cache only; ``weights`` loads a local
     state dict (``.pth``/``.safetensors``) into the timm backbone.
     ``cached:<encoder>`` (``cached:detector`` for RGB: the shipped detector's pooled maps;
