@@ -1,6 +1,6 @@
 # Channels-last views (issue: training throughput). observation.channels_last stacks the views
 # NHWC, in which the CPU's convolutions train faster at 64 px (the model's default encoders:
-# 1.5x the step, scripts/bench_train.py --anchor d3rlpy); the same function, rounded
+# 1.4-1.5x the step, scripts/bench_train.py --anchor d3rlpy); the same function, rounded
 # differently. Does the layout change the policy? quickstart.yaml end to end (32 px encoders,
 # NCHW, where that layout is faster) against the same recipe channels-last; 3 seeds, the same
 # 1000 test episodes.

@@ -216,6 +216,7 @@ def test_the_paper_comparison_gives_failure_rates_beside_the_expert_s():
     assert cell(table, "DT-Online-Expert", "failure rate") == "0.125"
     assert cell(table, "DT-Online-Expert", "x Expert's failures") == "0.25x"
     assert cell(table, "Random", "failure rate") == "missing"  # no kitchen run
+    assert cell(table, "Random", "x Expert's failures") == "missing"
     (record,) = [
         r for r in table.records if (r["method"], r["category"]) == ("dt-online-expert", "bathroom")
     ]

@@ -401,7 +401,7 @@ def paper_comparison(reproduction: Reproduction, bootstrap: BootstrapConfig) -> 
         row.append(f"{ours_rank.get(method, '-')} / {paper_rank[method]}")
         failure, expert_failure = failure_mean[method], failure_mean.get("expert", float("nan"))
         row.append("missing" if np.isnan(failure) else f"{failure:.3f}")
-        row.append(_format_share(failure / expert_failure if expert_failure > 0 else float("nan")))
+        row.append(_failure_share(failure, expert_failure))
         records.append(
             _ratio_record(method, "mean", Ratio(mean), paper_mean[method])
             | {"failure_rate": failure}
@@ -439,8 +439,11 @@ def _mean_or_nan(values: Iterable[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
 
 
-def _format_share(value: float) -> str:
-    return "missing" if np.isnan(value) else f"{value:.2f}x"
+def _failure_share(failure: float, expert: float) -> str:
+    """A failure rate over the Expert's; n/a when the Expert never fails."""
+    if np.isnan(failure) or np.isnan(expert):
+        return "missing"
+    return "n/a" if expert == 0 else f"{failure / expert:.2f}x"
 
 
 def _mean_ratio(ratios: Iterable[Ratio | None]) -> float:
