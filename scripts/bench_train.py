@@ -350,29 +350,15 @@ class Variant:
 
 
 FAST_ENCODER = {"stem_stride": 4, "channels": [16, 32, 64]}
+FAST_OBSERVATION = {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER}
 # Variants by name (``--variant fast-encoders``): the encoder speed options of the README.
 NAMED_VARIANTS = {
-    "fast-encoders": {
-        "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER}
-    },
+    "fast-encoders": {"observation": FAST_OBSERVATION},
     # The views stacked NCHW, as before observation.channels_last.
     "defaults-nchw": {"observation": {"channels_last": False}},
-    "fast-encoders-nchw": {
-        "observation": {
-            "fuse_rgbd": True,
-            "rgb": FAST_ENCODER,
-            "depth": FAST_ENCODER,
-            "channels_last": False,
-        }
-    },
-    "fast-encoders-pruned": {
-        "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER},
-        "prune_last_block": True,
-    },
-    "fast-encoders-bf16": {
-        "precision": "bf16-mixed",
-        "observation": {"fuse_rgbd": True, "rgb": FAST_ENCODER, "depth": FAST_ENCODER},
-    },
+    "fast-encoders-nchw": {"observation": {**FAST_OBSERVATION, "channels_last": False}},
+    "fast-encoders-pruned": {"observation": FAST_OBSERVATION, "prune_last_block": True},
+    "fast-encoders-bf16": {"precision": "bf16-mixed", "observation": FAST_OBSERVATION},
     # No image encoder at all: the transformer, the target's box and the optimiser, which every
     # end-to-end encoder adds to, so its ratio bounds theirs.
     "no-images": {"observation": {"rgb": None, "depth": None}},
