@@ -19,7 +19,7 @@ model:
     observation:
       rgb: {image_size: 32, channels: [16, 32, 64]}
       depth: {image_size: 32, channels: [16, 32, 64]}
-      channels_last: false   # NCHW: 10-14 % faster than channels-last at 32 px (README, Benchmarks)
+      channels_last: false   # NCHW: 10 % faster than channels-last at 32 px
 data:
   dataset: data/quickstart
   behaviour: expert
