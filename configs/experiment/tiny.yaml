@@ -11,7 +11,7 @@ model:
       rgb: {image_size: 16, channels: [8, 16], features: 32}
       depth: {image_size: 16, channels: [8, 16], features: 32}
       target: {hidden: 16, features: 16}
-      channels_last: false   # NCHW: faster at 16 px
+      channels_last: false   # NCHW, as the small 32 px quickstart encoders
     warmup_steps: 2
 data:
   dataset: data/tiny
