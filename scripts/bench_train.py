@@ -60,6 +60,7 @@ import lightning as L
 import numpy as np
 import torch
 from lightning.pytorch.plugins.precision import MixedPrecision, Precision
+from torch.profiler import ProfilerActivity, profile
 from torch.utils.flop_counter import FlopCounterMode
 
 from activeview.algorithms.dt import DecisionTransformerModule
@@ -100,6 +101,9 @@ def main() -> int:
     parser.add_argument("--threads", type=int, help="anchor: intra-op threads of all contestants")
     parser.add_argument("--device", default="cpu", help="cpu (default) or cuda[:index]")
     parser.add_argument("--against", metavar="OVERRIDES", help="config: time against these")
+    parser.add_argument(
+        "--ops", type=int, default=0, metavar="N", help="config: the N costliest operators"
+    )
     args, overrides = parser.parse_known_args()
     args.device = bench_device(args.device)
     if (args.config is None) == (args.anchor is None):
@@ -214,6 +218,12 @@ def bench_config(args: argparse.Namespace, overrides: list[str]) -> int:
         f"{rate / reference:.0%} of a {MATMUL_SIZE}^3 float32 matmul here "
         f"({reference / 1e9:.0f} GFLOP/s)"
     )
+    if args.ops:
+        print(f"operators by CPU self time over {args.steps} updates (torch.profiler):")
+        for name, milliseconds, share in operator_shares(
+            lambda: train(batch, 0), args.steps, args.ops
+        ):
+            print(f"  {name}: {milliseconds:.2f} ms per update ({share:.1%})")
 
     online = cli.config_init.online
     episodes = online.episodes_per_rollout if online is not None else 10
@@ -313,6 +323,23 @@ def step_flops(step: Callable[[], None]) -> int:
     with FlopCounterMode(display=False) as counter:
         step()
     return counter.get_total_flops()
+
+
+def operator_shares(
+    step: Callable[[], None], repeats: int, top: int
+) -> list[tuple[str, float, float]]:
+    """The ``top`` operators by self CPU time over ``repeats`` calls of ``step``: (name,
+    milliseconds per call, share of all operators' self time)."""
+    with profile(activities=[ProfilerActivity.CPU]) as profiler:
+        for _ in range(repeats):
+            step()
+    events = profiler.key_averages()
+    total = sum(event.self_cpu_time_total for event in events)
+    ranked = sorted(events, key=lambda event: event.self_cpu_time_total, reverse=True)[:top]
+    return [
+        (event.key, event.self_cpu_time_total / repeats / 1e3, event.self_cpu_time_total / total)
+        for event in ranked
+    ]
 
 
 MATMUL_SIZE = 1024

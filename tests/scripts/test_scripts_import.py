@@ -59,6 +59,22 @@ def test_the_training_benchmark_counts_a_steps_flops_forward_and_backward(monkey
     assert bench.matmul_rate(bench.bench_device("cpu"), repeats=1) > 0
 
 
+def test_the_training_benchmark_ranks_operators_by_self_time(monkeypatch) -> None:
+    (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
+    bench = load(script, monkeypatch)
+    torch = bench.torch
+    a, b = torch.ones(512, 512), torch.ones(1024, 1024)
+
+    def step() -> None:  # about 3 ms of product against 0.3 ms of elementwise work
+        torch.mm(a, a)
+        b.add_(1.0)
+
+    ranked = bench.operator_shares(step, repeats=3, top=2)
+    assert [name for name, _, _ in ranked] == ["aten::mm", "aten::add_"]
+    assert all(milliseconds > 0 for _, milliseconds, _ in ranked)
+    assert ranked[0][2] > ranked[1][2] and sum(share for _, _, share in ranked) <= 1.0
+
+
 def test_the_training_benchmark_runs_sacs_own_optimisers_and_target_updates(monkeypatch) -> None:
     (script,) = [path for path in SCRIPTS if path.stem == "bench_train"]
     bench = load(script, monkeypatch)
