@@ -14,6 +14,7 @@ from activeview.study.ablation import (
     curve_matrix,
     diagnostics_table,
     load_ablation,
+    ordering_table,
     plan_fits,
     rtg_table,
 )
@@ -142,6 +143,40 @@ def test_a_row_with_a_baseline_gets_its_paired_difference_from_it(tmp_path, scen
     other = evaluate(scene_bank, "random", "test", 200, 1)  # other episodes, the same count
     with pytest.raises(ConfigError, match="random: its runs and its baseline expert's were"):
         ablation_table(ablation, {"expert": [expert], "random": [other]}, expert)
+
+
+def test_the_ordering_table_steps_from_the_baseline_through_its_offline_stage_to_the_row(
+    tmp_path, scene_bank
+):
+    ablation = spec(
+        tmp_path,
+        f"  expert: {{config: {CONFIG}}}\n  random: {{config: {CONFIG}, baseline: expert}}\n",
+    )
+    expert = evaluate(scene_bank, "expert", "test", 200, 0)
+    oracle = evaluate(scene_bank, "oracle", "test", 200, 0)
+    random = evaluate(scene_bank, "random", "test", 200, 0)
+    by_stem = {
+        "test": {"expert": [oracle] * 3, "random": [random] * 3},
+        "test_offline": {"expert": [expert] * 3, "random": [random] * 3},
+        "train_heldout": {"expert": [oracle], "random": [random]},  # no offline stage: no row
+    }
+    table = ordering_table(ablation, by_stem)
+    assert len(table.rows) == 1 and table.rows[0][:3] == ("test", "random", "expert")
+    record = table.records[0]
+    best, middle, worst = (r.overall.reward_mean for r in (oracle, expert, random))
+    steps = {
+        "baseline_minus_offline": best - middle,
+        "offline_minus_row": middle - worst,
+        "baseline_minus_row": best - worst,
+    }
+    for key, difference in steps.items():
+        assert record[key] == pytest.approx(difference)
+        assert record[f"{key}_low"] < difference < record[f"{key}_high"]
+    assert table.rows[0][3].startswith(f"{steps['baseline_minus_offline']:+.2f} [")
+    by_stem["test_offline"]["expert"] = []  # the baseline's offline stage not evaluated yet
+    table = ordering_table(ablation, by_stem)
+    assert table.rows[0][3:5] == ("-", "-") and table.records[0]["offline_minus_row"] is None
+    assert not ordering_table(spec(tmp_path), by_stem).rows  # no row names a baseline
 
 
 def test_the_command_names_a_missing_ablation_file_in_one_line(tmp_path, capsys):

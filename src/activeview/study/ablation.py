@@ -16,7 +16,8 @@ table: the headline split (``ablation.md``), the paper's protocol
 of an online recipe). Where the fits logged their RTG curves (return-conditioned policies),
 ``rtg_curve.md`` / ``.csv`` / ``.png`` give each row's validation reward per target return over
 seeds, and ``diagnostics.md`` the range over seeds of each run diagnostic (``DIAGNOSTICS``) at
-the fits' last validation.
+the fits' last validation. Where rows name baselines and the fits evaluated their offline
+stage, ``ordering.md`` gives the paper's ordering step by step (:func:`ordering_table`).
 """
 
 from __future__ import annotations
@@ -394,6 +395,32 @@ def episode_matrix(
     return np.stack(rows)
 
 
+def paired_reward_difference(
+    spec: AblationFile,
+    first: tuple[str, Sequence[EvaluationReport]],
+    second: tuple[str, Sequence[EvaluationReport]],
+) -> Interval | None:
+    """Mean reward of the ``first`` (label, runs) minus the ``second``'s over the same episodes,
+    paired; None before either has a finished fit."""
+    (name, runs), (other, reference) = first, second
+    if not runs or not reference:
+        return None
+    if {r.episode_key() for r in (*runs, *reference)} != {runs[0].episode_key()}:
+        raise ConfigError(
+            f"{name}: its runs and {other}'s were evaluated on other episodes than each other: "
+            "evaluate every fit on the same ones"
+        )
+    boot = spec.bootstrap
+    return paired_difference(
+        episode_matrix(runs, None, name),
+        episode_matrix(reference, None, other),
+        "mean",
+        boot.reps,
+        boot.confidence,
+        boot.seed,
+    )
+
+
 def baseline_difference(
     spec: AblationFile,
     name: str,
@@ -402,22 +429,10 @@ def baseline_difference(
     """Row ``name``'s mean reward minus its baseline row's over the same episodes, paired; None
     without a baseline or before either row has a finished fit."""
     baseline = spec.levers[name].baseline
-    runs, reference = reports[name], reports.get(baseline, [])
-    if not baseline or not runs or not reference:
+    if not baseline:
         return None
-    if {r.episode_key() for r in (*runs, *reference)} != {runs[0].episode_key()}:
-        raise ConfigError(
-            f"{name}: its runs and its baseline {baseline}'s were evaluated on other episodes "
-            "than each other: evaluate every fit on the same ones"
-        )
-    boot = spec.bootstrap
-    return paired_difference(
-        episode_matrix(runs, None, name),
-        episode_matrix(reference, None, baseline),
-        "mean",
-        boot.reps,
-        boot.confidence,
-        boot.seed,
+    return paired_reward_difference(
+        spec, (name, reports[name]), (f"its baseline {baseline}", reports.get(baseline, []))
     )
 
 
@@ -552,18 +567,76 @@ def paired_ratio_record(ratios: Mapping[str | None, Interval]) -> dict[str, floa
 def format_difference(difference: Interval | None, baseline: str) -> str:
     if difference is None:
         return "-"
-    return f"{difference.point:+.2f} [{difference.low:+.2f}, {difference.high:+.2f}] vs {baseline}"
+    return f"{format_interval(difference)} vs {baseline}"
 
 
 def difference_record(difference: Interval | None, baseline: str) -> dict[str, Any]:
     if difference is None:
         return {"baseline": baseline or None}
-    return {
-        "baseline": baseline,
-        "reward_minus_baseline": difference.point,
-        "reward_minus_baseline_low": difference.low,
-        "reward_minus_baseline_high": difference.high,
-    }
+    return {"baseline": baseline, **interval_record("reward_minus_baseline", difference)}
+
+
+# The ordering table's steps: (column header, CSV record key).
+ORDERING_STEPS = (
+    ("baseline - its offline stage", "baseline_minus_offline"),
+    ("its offline stage - row", "offline_minus_row"),
+    ("baseline - row", "baseline_minus_row"),
+)
+
+
+def ordering_table(
+    spec: AblationFile, by_stem: Mapping[str, Mapping[str, Sequence[EvaluationReport]]]
+) -> Table:
+    """The paper's ordering DT-Online-Expert > DT-Offline > DT-Online-Random, step by step, for
+    each row that names a baseline: the baseline row (DT-Online-Expert), the baseline's offline
+    stage (DT-Offline) and the row (DT-Online-Random), their differences in mean reward paired
+    on the same episodes, per protocol whose offline stage was evaluated."""
+    rows, records = [], []
+    for stem, reports in by_stem.items():
+        offline = by_stem.get(f"{stem}_offline")
+        if offline is None:
+            continue
+        for name, lever in spec.levers.items():
+            if not lever.baseline:
+                continue
+            baseline = (lever.baseline, reports[lever.baseline])
+            stage = (f"{lever.baseline}'s offline stage", offline[lever.baseline])
+            row = (name, reports[name])
+            steps = [
+                paired_reward_difference(spec, first, second)
+                for first, second in ((baseline, stage), (stage, row), (baseline, row))
+            ]
+            rows.append((stem, name, lever.baseline, *(format_interval(step) for step in steps)))
+            record = {"protocol": stem, "row": name, "baseline": lever.baseline}
+            for (_, key), step in zip(ORDERING_STEPS, steps, strict=True):
+                record.update(interval_record(key, step))
+            records.append(record)
+    notes = (
+        "Differences in mean reward over seeds and the same episodes, each interval a paired, "
+        f"crossed bootstrap ({spec.bootstrap.confidence:.0%}, {spec.bootstrap.reps} resamples); "
+        "the paper's ordering holds where the first two intervals lie above 0. The offline "
+        "stage is the baseline fits' own, evaluated as DT-Offline.",
+    )
+    return Table(
+        "ordering",
+        f"The paper's ordering, paired ({spec.experiment})",
+        ("protocol", "row", "baseline", *(header for header, _ in ORDERING_STEPS)),
+        tuple(rows),
+        tuple(records),
+        notes,
+    )
+
+
+def interval_record(key: str, interval: Interval | None) -> dict[str, float | None]:
+    """``{key, key_low, key_high}`` of an interval, None for each where there is none."""
+    point, low, high = (interval.point, interval.low, interval.high) if interval else (None,) * 3
+    return {key: point, f"{key}_low": low, f"{key}_high": high}
+
+
+def format_interval(interval: Interval | None) -> str:
+    if interval is None:
+        return "-"
+    return f"{interval.point:+.2f} [{interval.low:+.2f}, {interval.high:+.2f}]"
 
 
 def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
@@ -572,7 +645,8 @@ def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     protocol, the offline stage), then the run diagnostics and the RTG curves; the headline
     first, none before any fit finished."""
     tables = []
-    for index, (stem, reports) in enumerate(read_reports(spec).items()):
+    by_stem = read_reports(spec)
+    for index, (stem, reports) in enumerate(by_stem.items()):
         first = next(row[0] for row in reports.values() if row)
         name = "" if index == 0 else stem  # the headline split's table is ``ablation``
         tables.append(ablation_table(spec, reports, expert_report(spec, first), name))
@@ -582,6 +656,10 @@ def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     for table in tables:
         (out / f"{table.name}.md").write_text(table.markdown())
         (out / f"{table.name}.csv").write_text(table.csv())
+    ordering = ordering_table(spec, by_stem)
+    if ordering.rows:
+        (out / "ordering.md").write_text(ordering.markdown())
+        (out / "ordering.csv").write_text(ordering.csv())
     metrics = read_run_metrics(spec)
     diagnostics = diagnostics_table(spec, metrics)
     if diagnostics.rows:
