@@ -12,8 +12,11 @@ from activeview.evaluation.evaluate import evaluate
 from activeview.study.ablation import (
     ablation_table,
     curve_matrix,
+    dataset_world_hash,
     diagnostics_table,
+    finished_fits,
     load_ablation,
+    open_ablation_store,
     ordering_table,
     plan_fits,
     rtg_table,
@@ -247,3 +250,7 @@ def test_the_command_runs_each_fit_once_and_writes_a_table_per_protocol_and_the_
     capsys.readouterr()
     assert main(["ablation", "--config", str(config), "--out", str(out)]) == 0
     assert "1 of 1 fits finished already; running 0" in capsys.readouterr().out
+    ablation = load_ablation(config)
+    store, plan = open_ablation_store(ablation), plan_fits(ablation)
+    assert len(finished_fits(store, plan, dataset_world_hash(ablation))) == 1
+    assert finished_fits(store, plan, "0123456789abcdef") == {}  # not another world's fits

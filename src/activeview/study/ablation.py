@@ -32,6 +32,7 @@ import numpy as np
 from scipy import stats
 
 from activeview.data import load_bank
+from activeview.data.storage import read_manifest
 from activeview.envs.episodes import DEFAULT_HELDOUT_FRACTION, stored_split
 from activeview.evaluation.evaluate import evaluate
 from activeview.evaluation.figures import plot_rtg_curves
@@ -151,15 +152,21 @@ def open_ablation_store(spec: AblationFile) -> Store:
     return Store(uri, spec.experiment, experiment_id, root, f"ablation/{spec.experiment}")
 
 
-def finished_fits(store: Store, plan: Sequence[PlannedRun]) -> dict[str, str]:
-    """Run id of the latest FINISHED run per planned fit, matched by its configuration hash."""
+def finished_fits(store: Store, plan: Sequence[PlannedRun], world_hash: str) -> dict[str, str]:
+    """Run id of the latest FINISHED run per planned fit, matched by its configuration hash and
+    its world (the hash leaves the dataset's path out, so another world's fits would match)."""
     wanted = {run_config_hash(run): run.label for run in plan}
     done: dict[str, str] = {}
     for record in find_runs(store.uri, store.experiment, finished_only=True):
         label = wanted.get(record.tags.get("run_config", ""))
-        if label is not None:
+        if label is not None and record.tags.get("world_hash") == world_hash:
             done[label] = record.run_id
     return done
+
+
+def dataset_world_hash(spec: AblationFile) -> str:
+    """The world hash of the ablation's dataset (refused by name if it is missing)."""
+    return read_manifest(Path(spec.dataset))["world_hash"]
 
 
 def run_ablation(
@@ -168,7 +175,7 @@ def run_ablation(
     """Run the fits the store does not hold yet, ``spec.workers`` at a time."""
     store = open_ablation_store(spec)
     plan = plan_fits(spec)
-    done = finished_fits(store, plan)
+    done = finished_fits(store, plan, dataset_world_hash(spec))
     todo = [run for run in plan if run.label not in done]
     report(f"{len(plan) - len(todo)} of {len(plan)} fits finished already; running {len(todo)}")
     logs = (out / "logs").resolve()
@@ -184,7 +191,7 @@ def finished_runs(spec: AblationFile) -> tuple[Store, list[tuple[str, str]]]:
     """The store and (lever, run id) of each planned fit that finished, in plan order."""
     store = open_ablation_store(spec)
     plan = plan_fits(spec)
-    done = finished_fits(store, plan)
+    done = finished_fits(store, plan, dataset_world_hash(spec))
     return store, [(run.method, done[run.label]) for run in plan if run.label in done]
 
 
