@@ -649,8 +649,8 @@ def format_interval(interval: Interval | None) -> str:
 def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     """Write one table (``.md`` and ``.csv`` under ``out``) per evaluation the fits logged:
     ``ablation`` for the headline split, ``ablation_<stem>`` for the others (the paper's
-    protocol, the offline stage), then the run diagnostics and the RTG curves; the headline
-    first, none before any fit finished."""
+    protocol, the offline stage), then the ordering, the run diagnostics and the RTG curves;
+    the headline first, none before any fit finished."""
     tables = []
     by_stem = read_reports(spec)
     for index, (stem, reports) in enumerate(by_stem.items()):
