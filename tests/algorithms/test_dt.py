@@ -83,10 +83,28 @@ def test_teacher_labels_without_the_teacher_in_the_batch_name_the_data_key():
         module.training_step(window_batch(), 0)
 
 
+@pytest.mark.parametrize(("online_weight", "online_beta"), [(1.0, 1.0), (None, 0.25)])
+def test_the_online_teacher_weight_labels_the_online_stage_only(online_weight, online_beta):
+    module = target_only_module(teacher_weight=0.25, online_teacher_weight=online_weight)
+    batch = window_batch()
+    batch["teacher_q"] = torch.rand(*batch["action"].shape, 7, generator=torch.Generator()) * 3
+    mask = batch["mask"]
+    behaviour = F.one_hot(batch["action"][mask], 7).float()
+    teacher = F.softmax(batch["teacher_q"][mask] / module.hparams.teacher_temperature, dim=-1)
+    for online, beta in ((False, 0.25), (True, online_beta)):
+        module.online = online
+        torch.testing.assert_close(
+            module.action_labels(batch, 7), (1 - beta) * behaviour + beta * teacher
+        )
+    assert module.needs_teacher
+    assert not target_only_module(online_teacher_weight=0.0).needs_teacher
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
         ({"teacher_weight": 1.5}, "model.teacher_weight"),
+        ({"online_teacher_weight": -0.1}, "model.online_teacher_weight"),
         ({"teacher_temperature": 0.0}, "model.teacher_temperature"),
     ],
 )

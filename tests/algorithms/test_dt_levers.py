@@ -206,6 +206,12 @@ def test_return_following_labels_are_the_teachers_above_the_best_value_and_follo
     assert (halfway[:, 2] > 0.49).all()
 
 
+def test_return_following_labels_may_be_the_online_stages_alone():
+    module = target_only_module(online_teacher_weight=1.0, teacher_conditioning="return")
+    module.online = True
+    assert (module.action_labels(teacher_batch(3.0), N_ACTIONS).argmax(-1) == 3).all()
+
+
 def test_relabelled_windows_ask_for_a_return_in_0_t_and_keep_their_rewards():
     batch = window_batch(n=256)
     batch["mask"][:, 0] = torch.arange(256) % 2 == 0  # every other window left-padded
@@ -226,7 +232,7 @@ def test_relabelled_windows_ask_for_a_return_in_0_t_and_keep_their_rewards():
     ("kwargs", "message"),
     [
         ({"teacher_weight": 1.0, "teacher_conditioning": "value"}, "not one of none, return"),
-        ({"teacher_conditioning": "return"}, "set model.teacher_weight > 0"),
+        ({"teacher_conditioning": "return"}, "set model.teacher_weight"),
         (
             {"teacher_weight": 1.0, "teacher_conditioning": "return", "return_relabel": 1.5},
             r"model.return_relabel must lie in \[0, 1\]",

@@ -126,3 +126,12 @@ def test_fit_refuses_a_prefix_of_an_option(capsys, tmp_path, tiny_dataset):
     code, _, err = run(capsys, *args, "--tracking.root", tmp_path, "--trainer.max_epoch", 2)
     assert_one_line(code, err, "unrecognized arguments: --trainer.max_epoch")
     assert not list(tmp_path.iterdir())
+
+
+def test_fit_refuses_teacher_labels_without_a_teacher_at_once(capsys, tmp_path, tiny_dataset):
+    """The online stage's weight alone fails at once, not after the offline stage."""
+    args = ["fit", "--config", "configs/experiment/tiny.yaml", "--data.dataset", tiny_dataset]
+    args += ["--model.init_args.online_teacher_weight", 1.0]
+    code, _, err = run(capsys, *args, "--tracking.root", tmp_path)
+    assert_one_line(code, err, "data.teacher is null: set data.teacher: oracle")
+    assert not list(tmp_path.iterdir())

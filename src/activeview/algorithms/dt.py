@@ -51,6 +51,10 @@ class DecisionTransformerModule(PolicyModule):
         teacher_weight: beta, beyond the paper: the cross-entropy's target is ``(1 - beta)`` on
             the buffer's action plus ``beta * softmax(Q* / teacher_temperature)``, the Oracle
             teacher's soft labels (needs ``data.teacher: oracle``); 0 = the paper's labels.
+        online_teacher_weight: beta in the online stage; null = ``teacher_weight``. With
+            ``teacher_weight: 0`` the offline stage is the paper's (its DT-Offline is plain
+            behaviour cloning) and only the online stage is taught, as DAgger labels the
+            student's own rollouts.
         teacher_temperature: softmax temperature of the teacher's labels, in units of return:
             near 0 spreads the label over the optimal actions only, larger values also over
             actions that are nearly as good.
@@ -104,6 +108,7 @@ class DecisionTransformerModule(PolicyModule):
         target_return: float | None = None,
         teacher_weight: float = 0.0,
         teacher_temperature: float = 0.1,
+        online_teacher_weight: float | None = None,
         method: str = "dt",
         seed: int = 0,
         augmentation: AugmentationConfig = AugmentationConfig(),
@@ -120,10 +125,12 @@ class DecisionTransformerModule(PolicyModule):
         ):
             if value < 0:
                 raise ValueError(f"model.{name} (lambda) must be >= 0, got {value}")
-        if not 0.0 <= teacher_weight <= 1.0:
-            raise ValueError(
-                f"model.teacher_weight (beta) must lie in [0, 1], got {teacher_weight}"
-            )
+        for name, value in (
+            ("teacher_weight", teacher_weight),
+            ("online_teacher_weight", online_teacher_weight),
+        ):
+            if value is not None and not 0.0 <= value <= 1.0:
+                raise ValueError(f"model.{name} (beta) must lie in [0, 1], got {value}")
         if not teacher_temperature > 0:
             raise ValueError(
                 f"model.teacher_temperature must be positive, got {teacher_temperature}"
@@ -133,7 +140,9 @@ class DecisionTransformerModule(PolicyModule):
         if warmup_steps < 0:
             raise ValueError(f"model.warmup_steps must be >= 0, got {warmup_steps}")
         check_target_entropy(target_entropy, entropy_weight, temperature_learning_rate)
-        check_teacher_conditioning(teacher_conditioning, teacher_weight, return_relabel)
+        check_teacher_conditioning(
+            teacher_conditioning, max(teacher_weight, online_teacher_weight or 0.0), return_relabel
+        )
         augmentation.check_keys(observation.keys)
         self.save_hyperparameters()
         # hparams may hold the configs as plain dicts (LightningCLI records what it parsed).
@@ -162,6 +171,16 @@ class DecisionTransformerModule(PolicyModule):
         if self.log_temperature is not None:
             return self.log_temperature.detach().exp()
         return self.hparams.online_entropy_weight if self.online else self.hparams.entropy_weight
+
+    @property
+    def teacher_beta(self) -> float:
+        """The teacher's weight in this stage's labels."""
+        online = self.hparams.online_teacher_weight
+        return online if self.online and online is not None else self.hparams.teacher_weight
+
+    @property
+    def needs_teacher(self) -> bool:
+        return max(self.hparams.teacher_weight, self.hparams.online_teacher_weight or 0.0) > 0
 
     def temperature_loss(self, entropy: Tensor) -> Tensor:
         """alpha * (H - target), H detached: its gradient moves alpha only (0 when fixed)."""
@@ -214,7 +233,7 @@ class DecisionTransformerModule(PolicyModule):
         the teacher's soft labels by ``teacher_weight``."""
         mask = batch["mask"]
         labels = F.one_hot(batch["action"][mask], n_actions).float()
-        beta = self.hparams.teacher_weight
+        beta = self.teacher_beta
         if beta == 0:
             return labels
         if "teacher_q" not in batch:
@@ -314,7 +333,7 @@ def check_teacher_conditioning(conditioning: str, teacher_weight: float, relabel
     if conditioning == "return" and teacher_weight == 0:
         raise ConfigError(
             "model.teacher_conditioning: return shapes the teacher's labels: set "
-            "model.teacher_weight > 0 and data.teacher: oracle"
+            "model.teacher_weight (or model.online_teacher_weight) > 0 and data.teacher: oracle"
         )
     if not 0.0 <= relabel <= 1.0:
         raise ConfigError(f"model.return_relabel must lie in [0, 1], got {relabel}")

@@ -96,6 +96,11 @@ class ActiveViewCLI(LightningCLI):
         if config.online is not None:
             config.online.check_max_epochs(trainer_config.get("max_epochs"))
             config.online.check_module(self.model)
+        if self.model.needs_teacher and self.datamodule.teacher is None:
+            raise ConfigError(
+                "model.teacher_weight or model.online_teacher_weight is above 0, but "
+                "data.teacher is null: set data.teacher: oracle"
+            )
         # A missing dataset fails here, before a tracking run is created for it.
         manifest = read_manifest(Path(self.datamodule.dataset))
         resume = resume_meta(config.ckpt_path, self.model, manifest["world_hash"])

@@ -46,6 +46,7 @@ class PolicyModule(L.LightningModule):
 
     batch_kind = "windows"  # see TrajectoryDataModule.batch_kind
     conditions_on_return = False  # True: policy() takes a target_return (online.target_return)
+    needs_teacher = False  # True: its labels use data.teacher's action values
     observation_config: ObservationConfig
 
     def __init__(self) -> None:
