@@ -100,6 +100,21 @@ def test_the_online_teacher_weight_labels_the_online_stage_only(online_weight, o
     assert not target_only_module(online_teacher_weight=0.0).needs_teacher
 
 
+def test_a_rollouts_scoped_teacher_labels_the_students_windows_only():
+    module = target_only_module(teacher_weight=1.0, teacher_scope="rollouts")
+    batch = window_batch()
+    batch["teacher_q"] = torch.rand(*batch["action"].shape, 7, generator=torch.Generator()) * 3
+    batch["rollout"] = torch.tensor([True, False, True, False])
+    mask = batch["mask"]
+    labels = module.action_labels(batch, 7)
+    behaviour = F.one_hot(batch["action"][mask], 7).float()
+    teacher = F.softmax(batch["teacher_q"][mask] / module.hparams.teacher_temperature, dim=-1)
+    taught = batch["rollout"][:, None].expand(mask.shape)[mask]
+    torch.testing.assert_close(labels[~taught], behaviour[~taught])
+    torch.testing.assert_close(labels[taught], teacher[taught])
+    assert 0 < taught.sum() < len(taught)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [

@@ -232,6 +232,7 @@ def test_relabelled_windows_ask_for_a_return_in_0_t_and_keep_their_rewards():
     ("kwargs", "message"),
     [
         ({"teacher_weight": 1.0, "teacher_conditioning": "value"}, "not one of none, return"),
+        ({"teacher_weight": 1.0, "teacher_scope": "online"}, "not one of buffer, rollouts"),
         ({"teacher_conditioning": "return"}, "set model.teacher_weight"),
         (
             {"teacher_weight": 1.0, "teacher_conditioning": "return", "return_relabel": 1.5},

@@ -171,6 +171,20 @@ def test_fifo_evicts_the_oldest_trajectories_first():
     assert buffer.added == 15
 
 
+def test_the_buffer_tells_online_trajectories_from_its_offline_fill():
+    buffer = TrajectoryBuffer(capacity=5)
+    buffer.extend(make(3))
+    np.testing.assert_array_equal(buffer.collected_online(), [False] * 3)
+    buffer.extend(make(4, first=3))  # episodes 2..6 stay, 2 the last of the offline fill
+    np.testing.assert_array_equal(buffer.collected_online(), [False, True, True, True, True])
+    restored = TrajectoryBuffer(capacity=5)
+    restored.load_state_dict(buffer.state_dict())
+    np.testing.assert_array_equal(restored.collected_online(), buffer.collected_online())
+    older = {key: value for key, value in buffer.state_dict().items() if key != "offline_count"}
+    restored.load_state_dict(older)  # filled with one capacity, as every fill was before
+    np.testing.assert_array_equal(restored.collected_online(), [False] * 3 + [True] * 2)
+
+
 def test_buffer_state_round_trips_exactly():
     buffer = TrajectoryBuffer(capacity=4)
     empty = TrajectoryBuffer(capacity=4)

@@ -181,6 +181,18 @@ def test_the_oracle_teacher_covers_every_training_target(fresh):
     assert (batch["teacher_q"][batch["mask"]].amax(-1) > 0).any()
 
 
+def test_teacher_windows_say_whether_the_student_collected_their_trajectory(fresh):
+    dm = fresh(teacher="oracle", buffer_size=8, keys=["target"])
+    assert not any(batch["rollout"].any() for batch in batches(dm))
+    rollout = dm.buffer.trajectories.take(np.full(4, 3))  # 4 online trajectories, all one
+    dm.add_trajectories(rollout)
+    for batch in batches(dm):
+        collected = batch["rollout"]
+        assert collected.shape == batch["action"].shape[:1]
+        same = (batch["action"] == torch.from_numpy(rollout.action[0])[batch["timestep"]]).all(1)
+        assert same[collected].all()
+
+
 def test_an_epoch_yields_steps_per_epoch_batches_of_the_model_format(datamodule):
     loader = datamodule.train_dataloader()
     epoch = list(loader)

@@ -33,6 +33,7 @@ from activeview.utils.errors import ConfigError
 from activeview.world.catalog import N_ACTIONS
 
 TEACHER_CONDITIONING = ("none", "return")
+TEACHER_SCOPES = ("buffer", "rollouts")
 
 
 class DecisionTransformerModule(PolicyModule):
@@ -55,6 +56,10 @@ class DecisionTransformerModule(PolicyModule):
             ``teacher_weight: 0`` the offline stage is the paper's (its DT-Offline is plain
             behaviour cloning) and only the online stage is taught, as DAgger labels the
             student's own rollouts.
+        teacher_scope: ``buffer``: the teacher labels every window. ``rollouts``: only the
+            windows of the student's own online rollouts (the batch's ``rollout``); the
+            behaviour's trajectories keep their actions as labels, as DAgger aggregates the
+            expert's data with the expert's labels, so the offline stage is behaviour cloning.
         teacher_temperature: softmax temperature of the teacher's labels, in units of return:
             near 0 spreads the label over the optimal actions only, larger values also over
             actions that are nearly as good.
@@ -109,6 +114,7 @@ class DecisionTransformerModule(PolicyModule):
         teacher_weight: float = 0.0,
         teacher_temperature: float = 0.1,
         online_teacher_weight: float | None = None,
+        teacher_scope: str = "buffer",
         method: str = "dt",
         seed: int = 0,
         augmentation: AugmentationConfig = AugmentationConfig(),
@@ -140,8 +146,11 @@ class DecisionTransformerModule(PolicyModule):
         if warmup_steps < 0:
             raise ValueError(f"model.warmup_steps must be >= 0, got {warmup_steps}")
         check_target_entropy(target_entropy, entropy_weight, temperature_learning_rate)
-        check_teacher_conditioning(
-            teacher_conditioning, max(teacher_weight, online_teacher_weight or 0.0), return_relabel
+        check_teacher_settings(
+            teacher_conditioning,
+            teacher_scope,
+            max(teacher_weight, online_teacher_weight or 0.0),
+            return_relabel,
         )
         augmentation.check_keys(observation.keys)
         self.save_hyperparameters()
@@ -246,6 +255,9 @@ class DecisionTransformerModule(PolicyModule):
             # Equals values - g where g exceeds every value: the softmax is then the same.
             values = -(values - batch["rtg"][mask].float()[:, None]).abs()
         teacher = F.softmax(values / self.hparams.teacher_temperature, -1)
+        if self.hparams.teacher_scope == "rollouts":
+            taught = batch["rollout"][:, None].expand(mask.shape)[mask]
+            beta = beta * taught.float()[:, None]
         return (1.0 - beta) * labels + beta * teacher
 
     def configure_optimizers(self) -> dict[str, Any]:
@@ -323,13 +335,16 @@ def relabel_returns(batch: dict[str, Tensor], share: float, horizon: int) -> dic
     return dict(batch) | {"rtg": torch.where(chosen[:, None], moved, rtg)}
 
 
-def check_teacher_conditioning(conditioning: str, teacher_weight: float, relabel: float) -> None:
-    """Return-following labels need the teacher."""
-    if conditioning not in TEACHER_CONDITIONING:
-        raise ConfigError(
-            f"model.teacher_conditioning={conditioning!r} is not one of "
-            f"{', '.join(TEACHER_CONDITIONING)}"
-        )
+def check_teacher_settings(
+    conditioning: str, scope: str, teacher_weight: float, relabel: float
+) -> None:
+    """Known settings; return-following labels need the teacher."""
+    for name, value, known in (
+        ("teacher_conditioning", conditioning, TEACHER_CONDITIONING),
+        ("teacher_scope", scope, TEACHER_SCOPES),
+    ):
+        if value not in known:
+            raise ConfigError(f"model.{name}={value!r} is not one of {', '.join(known)}")
     if conditioning == "return" and teacher_weight == 0:
         raise ConfigError(
             "model.teacher_conditioning: return shapes the teacher's labels: set "

@@ -215,7 +215,8 @@ class TrajectoryBuffer:
 
     ``extend`` appends and drops the oldest trajectories beyond capacity ("remove the first
     point", Algorithm 1). Every change replaces :attr:`trajectories` with a new object, so a
-    reader can tell a changed buffer by identity.
+    reader can tell a changed buffer by identity. The first ``extend`` is the offline fill;
+    :meth:`collected_online` tells the later trajectories (the online rollouts) apart.
     """
 
     def __init__(self, capacity: int) -> None:
@@ -223,6 +224,7 @@ class TrajectoryBuffer:
             raise ValueError(f"data.buffer_size must be at least 1, got {capacity}")
         self.capacity = capacity
         self.added = 0  # trajectories ever added, evicted ones included
+        self.offline_count: int | None = None  # trajectories of the first extend
         self._contents: Trajectories | None = None
 
     def __len__(self) -> int:
@@ -245,12 +247,20 @@ class TrajectoryBuffer:
             else Trajectories.concat(self._contents, trajectories)
         )
         self._contents = merged.take(slice(max(len(merged) - self.capacity, 0), None))
+        if self.offline_count is None:
+            self.offline_count = len(trajectories)
         self.added += len(trajectories)
+
+    def collected_online(self) -> np.ndarray:
+        """(len,) bool, oldest first: True for trajectories added after the offline fill."""
+        first = self.added - len(self)
+        return np.arange(first, self.added) >= (self.offline_count or 0)
 
     def state_dict(self) -> dict:
         """Counters and, when not empty, the contents as numpy arrays."""
         state: dict = {"capacity": self.capacity, "added": self.added}
         if self._contents is not None:
+            state["offline_count"] = self.offline_count
             state["trajectories"] = {k: v.copy() for k, v in self._contents.to_arrays().items()}
         return state
 
@@ -264,3 +274,6 @@ class TrajectoryBuffer:
         saved = state.get("trajectories")
         self._contents = None if saved is None else Trajectories.from_arrays(saved)
         self.added = int(state["added"])
+        # Checkpoints from before the key was saved were always filled with one capacity.
+        filled = int(state.get("offline_count", self.capacity))
+        self.offline_count = None if saved is None else filled

@@ -123,24 +123,31 @@ class WindowStream(IterableDataset):
     def __iter__(self) -> Iterator[dict[str, torch.Tensor]]:
         rank, epoch = self.position()
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(rank, epoch)))
-        weighed, weights = None, None
+        weighed, weights, online = None, None, None
         for _ in range(self.steps):
             trajectories = self.buffer.trajectories
             if trajectories is not weighed:
                 spec = self.spec
                 weights = spec.weights(trajectories, self.bank.pose_plan)
+                online = self.buffer.collected_online()
                 weighed = trajectories
-            yield self.draw(rng, trajectories, weights)
+            yield self.draw(rng, trajectories, weights, online)
 
     def draw(
-        self, rng: np.random.Generator, trajectories: Trajectories, weights: np.ndarray
+        self,
+        rng: np.random.Generator,
+        trajectories: Trajectories,
+        weights: np.ndarray,
+        online: np.ndarray,
     ) -> dict[str, torch.Tensor]:
-        """One batch from ``trajectories`` drawn with sampling ``weights``."""
+        """One batch from ``trajectories`` drawn with sampling ``weights``; with a teacher,
+        ``rollout`` (B,) bool marks the windows of trajectories ``online`` marks (collected
+        by the student)."""
         spec = self.spec
         traj, start = sample_windows(
             rng, weights, spec.batch_size, spec.context, trajectories.horizon, spec.window_starts
         )
-        return gather_batch(
+        batch = gather_batch(
             self.bank,
             trajectories,
             traj,
@@ -150,6 +157,9 @@ class WindowStream(IterableDataset):
             spec.max_depth,
             self.teacher,
         )
+        if self.teacher is not None:
+            batch["rollout"] = torch.from_numpy(online[traj])
+        return batch
 
 
 class TransitionStream(WindowStream):
@@ -157,7 +167,11 @@ class TransitionStream(WindowStream):
     for windows (``spec.sampler``, with replacement), then a step uniform in ``[0, T)``."""
 
     def draw(
-        self, rng: np.random.Generator, trajectories: Trajectories, weights: np.ndarray
+        self,
+        rng: np.random.Generator,
+        trajectories: Trajectories,
+        weights: np.ndarray,
+        online: np.ndarray,
     ) -> dict[str, torch.Tensor]:
         spec = self.spec
         traj = rng.choice(len(weights), size=spec.batch_size, p=weights).astype(np.int64)
@@ -169,7 +183,11 @@ class EpisodeStream(WindowStream):
     """Whole trajectories with their rewards, for REINFORCE, drawn as for windows."""
 
     def draw(
-        self, rng: np.random.Generator, trajectories: Trajectories, weights: np.ndarray
+        self,
+        rng: np.random.Generator,
+        trajectories: Trajectories,
+        weights: np.ndarray,
+        online: np.ndarray,
     ) -> dict[str, torch.Tensor]:
         spec = self.spec
         traj = rng.choice(len(weights), size=spec.batch_size, p=weights).astype(np.int64)
@@ -260,7 +278,8 @@ class TrajectoryDataModule(L.LightningDataModule):
         teacher: ``None`` (default, the paper) or ``oracle`` (beyond the paper): every window
             also carries ``teacher_q``, the Oracle's exact action values at each step's state,
             for the DT's ``model.teacher_weight`` (soft labels on the buffer's states, the
-            student's own rollouts included: DAgger). Windows only.
+            student's own rollouts included: DAgger), and ``rollout``, whether the window's
+            trajectory is one of the student's (``model.teacher_scope``). Windows only.
         cache_dir: directory of cached offline buffers (default ``"data/buffers"``); ``None``
             disables the cache.
         seed: seed of the offline rollouts, the validation episodes and window sampling
