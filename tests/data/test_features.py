@@ -231,6 +231,7 @@ RETURN_FOLLOWING = [
     "--model.init_args.return_relabel",
     "0.5",
 ]
+ROLLOUTS_ONLY = ["--model.init_args.teacher_scope", "rollouts"]
 
 
 @pytest.mark.parametrize(
@@ -239,6 +240,7 @@ RETURN_FOLLOWING = [
         ("quickstart_teacher", []),
         ("default_teacher", []),
         ("quickstart_teacher", RETURN_FOLLOWING),
+        ("quickstart_teacher", ROLLOUTS_ONLY),
         ("default_60_teacher_rtg", []),
         ("default_60_teacher_rtg_8000", []),
     ],
