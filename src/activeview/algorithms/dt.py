@@ -54,8 +54,8 @@ class DecisionTransformerModule(PolicyModule):
             teacher's soft labels (needs ``data.teacher: oracle``); 0 = the paper's labels.
         online_teacher_weight: beta in the online stage; null = ``teacher_weight``. With
             ``teacher_weight: 0`` the offline stage is the paper's (its DT-Offline is plain
-            behaviour cloning) and only the online stage is taught, as DAgger labels the
-            student's own rollouts.
+            behaviour cloning) and only the online stage is taught: every window it draws,
+            the buffer's remaining offline trajectories too (see ``teacher_scope``).
         teacher_scope: ``buffer``: the teacher labels every window. ``rollouts``: only the
             windows of the student's own online rollouts (the batch's ``rollout``); the
             behaviour's trajectories keep their actions as labels, as DAgger aggregates the
