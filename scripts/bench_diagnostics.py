@@ -107,7 +107,7 @@ def main() -> int:
         def per_validation() -> None:
             trajectories = data.buffer.trajectories
             weights = data.window_spec.weights(trajectories, data.bank.pose_plan)
-            sampler_metrics(trajectories, weights)
+            sampler_metrics(trajectories, weights, data.buffer.collected_online())
             reference.metrics(val, val_rollouts(reference.train_ids)())
 
         timings["diagnostics per validation"] = timed(per_validation, args.repeats)

@@ -20,6 +20,7 @@ DIAGNOSTICS = (
     "data/sampler_ess",
     "data/sampler_ess_fraction",
     "data/failed_draw_share",
+    "data/rollout_draw_share",
     "data/pose_coverage",
     "data/distinct_states",
     "data/state_share",
@@ -52,8 +53,10 @@ def test_sampler_metrics_weigh_the_failed_trajectories_draws():
         action=np.zeros((4, 2), np.int64),
         reward=reward,
     )  # returns 0.1, 1.0, 2.0, 0.4: the first and last failed
-    metrics = sampler_metrics(trajectories, np.array([0.1, 0.2, 0.3, 0.4]))
+    online = np.array([False, False, True, True])  # the last two the student's
+    metrics = sampler_metrics(trajectories, np.array([0.1, 0.2, 0.3, 0.4]), online)
     assert metrics["data/failed_draw_share"] == pytest.approx(0.5)
+    assert metrics["data/rollout_draw_share"] == pytest.approx(0.7)
     assert metrics["data/sampler_ess"] == pytest.approx(1 / 0.3)
     assert metrics["data/sampler_ess_fraction"] == pytest.approx(1 / 1.2)
 

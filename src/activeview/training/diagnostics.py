@@ -75,15 +75,19 @@ class DiagnosticsConfig:
 DEFAULT_DIAGNOSTICS = DiagnosticsConfig()  # frozen: safe to share as a default argument
 
 
-def sampler_metrics(trajectories: Trajectories, weights: np.ndarray) -> dict[str, float]:
-    """``data/sampler_ess`` (of the draws' ``weights``), its fraction of the buffer size, and
-    ``data/failed_draw_share``: the probability a draw is a trajectory of return < 0.5."""
+def sampler_metrics(
+    trajectories: Trajectories, weights: np.ndarray, online: np.ndarray
+) -> dict[str, float]:
+    """``data/sampler_ess`` (of the draws' ``weights``), its fraction of the buffer size,
+    ``data/failed_draw_share``: the probability a draw is a trajectory of return < 0.5, and
+    ``data/rollout_draw_share``: that it is one of the ``online`` (the student's rollouts)."""
     ess = effective_sample_size(weights)
     failed = trajectories.returns < FAILURE_RETURN
     return {
         "data/sampler_ess": ess,
         "data/sampler_ess_fraction": ess / len(trajectories),
         "data/failed_draw_share": float(weights[failed].sum()),
+        "data/rollout_draw_share": float(weights[online].sum()),
     }
 
 

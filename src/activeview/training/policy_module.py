@@ -134,7 +134,8 @@ class PolicyModule(L.LightningModule):
         datamodule = self.trainer.datamodule
         trajectories = datamodule.buffer.trajectories
         weights = datamodule.window_spec.weights(trajectories, datamodule.bank.pose_plan)
-        self.log_dict(sampler_metrics(trajectories, weights))
+        online = datamodule.buffer.collected_online()
+        self.log_dict(sampler_metrics(trajectories, weights, online))
         self.log_dict(coverage_metrics(trajectories, datamodule.bank))
 
     def on_validation_epoch_start(self) -> None:
