@@ -84,8 +84,7 @@ class DQNModule(MarkovModule):
 
     @property
     def cql_weight(self) -> float:
-        online = self.hparams.online_cql_alpha
-        return online if self.online and online is not None else self.hparams.cql_alpha
+        return self.stage_value(self.hparams.cql_alpha, self.hparams.online_cql_alpha)
 
     @property
     def epsilon(self) -> float:

@@ -184,8 +184,7 @@ class DecisionTransformerModule(PolicyModule):
     @property
     def teacher_beta(self) -> float:
         """The teacher's weight in this stage's labels."""
-        online = self.hparams.online_teacher_weight
-        return online if self.online and online is not None else self.hparams.teacher_weight
+        return self.stage_value(self.hparams.teacher_weight, self.hparams.online_teacher_weight)
 
     @property
     def needs_teacher(self) -> bool:

@@ -103,8 +103,7 @@ class SACModule(MarkovModule):
 
     @property
     def cql_weight(self) -> float:
-        online = self.hparams.online_cql_alpha
-        return online if self.online and online is not None else self.hparams.cql_alpha
+        return self.stage_value(self.hparams.cql_alpha, self.hparams.online_cql_alpha)
 
     def target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         # One pair of both critics: a shared encoder's parameters appear (and move) once.

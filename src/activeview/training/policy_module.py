@@ -55,6 +55,11 @@ class PolicyModule(L.LightningModule):
         self._val_rollouts: list[Rollout] = []
         self._reference: ValidationReference | None = None
 
+    def stage_value(self, offline: float, online: float | None) -> float:
+        """A setting with an online-stage override: ``online`` once that stage has begun
+        (unless null), ``offline`` before."""
+        return online if self.online and online is not None else offline
+
     @property
     def horizon(self) -> int:
         raise NotImplementedError
