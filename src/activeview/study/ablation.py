@@ -646,6 +646,12 @@ def format_interval(interval: Interval | None) -> str:
     return f"{interval.point:+.2f} [{interval.low:+.2f}, {interval.high:+.2f}]"
 
 
+def write_table(out: Path, table: Table) -> None:
+    """``<name>.md`` and ``<name>.csv`` of ``table`` under ``out``."""
+    (out / f"{table.name}.md").write_text(table.markdown())
+    (out / f"{table.name}.csv").write_text(table.csv())
+
+
 def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     """Write one table (``.md`` and ``.csv`` under ``out``) per evaluation the fits logged:
     ``ablation`` for the headline split, ``ablation_<stem>`` for the others (the paper's
@@ -661,23 +667,15 @@ def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
         return []
     out.mkdir(parents=True, exist_ok=True)
     for table in tables:
-        (out / f"{table.name}.md").write_text(table.markdown())
-        (out / f"{table.name}.csv").write_text(table.csv())
-    ordering = ordering_table(spec, by_stem)
-    if ordering.rows:
-        (out / "ordering.md").write_text(ordering.markdown())
-        (out / "ordering.csv").write_text(ordering.csv())
+        write_table(out, table)
     metrics = read_run_metrics(spec)
-    diagnostics = diagnostics_table(spec, metrics)
-    if diagnostics.rows:
-        (out / "diagnostics.md").write_text(diagnostics.markdown())
-        (out / "diagnostics.csv").write_text(diagnostics.csv())
+    for table in (ordering_table(spec, by_stem), diagnostics_table(spec, metrics)):
+        if table.rows:
+            write_table(out, table)
     curves = rtg_curves(metrics)
     if curves:
         targets = curve_targets(curves)
         matrices = {name: curve_matrix(name, runs, targets) for name, runs in curves.items()}
-        rtg = rtg_table(spec, targets, matrices)
-        (out / "rtg_curve.md").write_text(rtg.markdown())
-        (out / "rtg_curve.csv").write_text(rtg.csv())
+        write_table(out, rtg_table(spec, targets, matrices))
         plot_rtg_curves(np.asarray(targets), matrices, out / "rtg_curve.png")
     return tables

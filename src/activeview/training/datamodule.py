@@ -123,26 +123,21 @@ class WindowStream(IterableDataset):
     def __iter__(self) -> Iterator[dict[str, torch.Tensor]]:
         rank, epoch = self.position()
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(rank, epoch)))
-        weighed, weights, online = None, None, None
+        weighed, weights = None, None
         for _ in range(self.steps):
             trajectories = self.buffer.trajectories
             if trajectories is not weighed:
                 spec = self.spec
                 weights = spec.weights(trajectories, self.bank.pose_plan)
-                online = self.buffer.collected_online()
                 weighed = trajectories
-            yield self.draw(rng, trajectories, weights, online)
+            yield self.draw(rng, trajectories, weights)
 
     def draw(
-        self,
-        rng: np.random.Generator,
-        trajectories: Trajectories,
-        weights: np.ndarray,
-        online: np.ndarray,
+        self, rng: np.random.Generator, trajectories: Trajectories, weights: np.ndarray
     ) -> dict[str, torch.Tensor]:
-        """One batch from ``trajectories`` drawn with sampling ``weights``; with a teacher,
-        ``rollout`` (B,) bool marks the windows of trajectories ``online`` marks (collected
-        by the student)."""
+        """One batch from ``trajectories`` (the buffer's contents) drawn with sampling
+        ``weights``; with a teacher, ``rollout`` (B,) bool marks the windows of the student's
+        own rollouts."""
         spec = self.spec
         traj, start = sample_windows(
             rng, weights, spec.batch_size, spec.context, trajectories.horizon, spec.window_starts
@@ -158,7 +153,7 @@ class WindowStream(IterableDataset):
             self.teacher,
         )
         if self.teacher is not None:
-            batch["rollout"] = torch.from_numpy(online[traj])
+            batch["rollout"] = torch.from_numpy(self.buffer.collected_online()[traj])
         return batch
 
 
@@ -167,11 +162,7 @@ class TransitionStream(WindowStream):
     for windows (``spec.sampler``, with replacement), then a step uniform in ``[0, T)``."""
 
     def draw(
-        self,
-        rng: np.random.Generator,
-        trajectories: Trajectories,
-        weights: np.ndarray,
-        online: np.ndarray,
+        self, rng: np.random.Generator, trajectories: Trajectories, weights: np.ndarray
     ) -> dict[str, torch.Tensor]:
         spec = self.spec
         traj = rng.choice(len(weights), size=spec.batch_size, p=weights).astype(np.int64)
@@ -183,11 +174,7 @@ class EpisodeStream(WindowStream):
     """Whole trajectories with their rewards, for REINFORCE, drawn as for windows."""
 
     def draw(
-        self,
-        rng: np.random.Generator,
-        trajectories: Trajectories,
-        weights: np.ndarray,
-        online: np.ndarray,
+        self, rng: np.random.Generator, trajectories: Trajectories, weights: np.ndarray
     ) -> dict[str, torch.Tensor]:
         spec = self.spec
         traj = rng.choice(len(weights), size=spec.batch_size, p=weights).astype(np.int64)
