@@ -3,7 +3,7 @@ import dataclasses
 import pytest
 
 from activeview.utils.config import ConfigError
-from activeview.world.config import WorldConfig, load_world_config
+from activeview.world.config import SPLITS, WorldConfig, load_world_config
 from activeview.world.floorplan import generate_floorplan
 
 
@@ -22,15 +22,34 @@ def test_shipped_configs_load_and_quickstart_shares_the_default_plans():
     assert quick.camera == default.camera
 
 
-def test_the_60_plan_world_is_the_default_world_with_more_training_plans():
-    default = load_world_config("configs/world/default.yaml")
-    wide = load_world_config("configs/world/default_60.yaml")
-    assert dataclasses.replace(wide, name="default", splits=default.splits) == default
-    assert (wide.splits.train, wide.splits.val, wide.splits.test) == (60, 5, 5)
-    for split, index in (("test", 4), ("val", 0), ("train", 19)):
-        assert repr(generate_floorplan(wide, "kitchen", split, index)) == repr(
-            generate_floorplan(default, "kitchen", split, index)
+@pytest.mark.parametrize(
+    ("base", "wide", "splits", "last_shared_train_plan", "category"),
+    [
+        ("default", "default_60", (60, 5, 5), 19, "kitchen"),
+        ("quickstart", "quickstart_6", (6, 1, 1), 2, "bedroom"),
+    ],
+)
+def test_a_wider_world_is_its_base_world_with_more_training_plans(
+    base, wide, splits, last_shared_train_plan, category
+):
+    narrow = load_world_config(f"configs/world/{base}.yaml")
+    wider = load_world_config(f"configs/world/{wide}.yaml")
+    assert dataclasses.replace(wider, name=base, splits=narrow.splits) == narrow
+    assert (wider.splits.train, wider.splits.val, wider.splits.test) == splits
+    last = {"train": last_shared_train_plan, "val": 0, "test": narrow.splits.test - 1}
+    for split, index in last.items():
+        assert repr(generate_floorplan(wider, category, split, index)) == repr(
+            generate_floorplan(narrow, category, split, index)
         )
+    # what an ablation compares across worlds: the same test and val plans, other train plans
+    assert [wider.split_hash(s) == narrow.split_hash(s) for s in SPLITS] == [False, True, True]
+
+
+def test_the_split_hash_counts_the_splits_plans():
+    default = load_world_config("configs/world/default.yaml")
+    quick = load_world_config("configs/world/quickstart.yaml")
+    assert default.split_hash("test") != quick.split_hash("test")  # 5 test plans, not 1
+    assert default.split_hash("test") == dataclasses.replace(default, name="x").split_hash("test")
 
 
 def test_unknown_key_names_the_key_and_the_valid_ones(tmp_path):

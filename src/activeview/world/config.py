@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from activeview.utils.config import from_mapping, load_yaml, stable_hash
 from activeview.utils.errors import ConfigError
@@ -153,12 +154,23 @@ class WorldConfig:
 
     def scene_hash(self) -> str:
         """Hash of what decides the views and rewards; the detector counts by its own checksum."""
+        return stable_hash(self._scene_content())
+
+    def split_hash(self, split: str) -> str:
+        """Hash of what decides one split's plans (``train``, ``val`` or ``test``): a plan
+        depends on its category, split and index alone, so the other splits' sizes are left
+        out, and two worlds with equal hashes hold the same plans of that split."""
+        content = self._scene_content()
+        content["splits"] = {split: content["splits"][split]}
+        return stable_hash(content)
+
+    def _scene_content(self) -> dict[str, Any]:
         content = dataclasses.asdict(self)
         content.pop("name")
         for key in ("weights", "batch_size"):
             content["detector"].pop(key)
         content["generator_version"] = GENERATOR_VERSION
-        return stable_hash(content)
+        return content
 
 
 def load_world_config(path: str | Path) -> WorldConfig:
