@@ -1,6 +1,8 @@
 """Lever ablations: the file is checked whole, fits are planned per lever and seed, the table is
 each row's multiple of the Expert on the same episodes."""
 
+import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,7 @@ from activeview.cli.main import main
 from activeview.evaluation.evaluate import evaluate
 from activeview.study.ablation import (
     ablation_table,
+    comparison_table,
     curve_matrix,
     dataset_world_hash,
     diagnostics_table,
@@ -22,6 +25,7 @@ from activeview.study.ablation import (
     rtg_table,
 )
 from activeview.utils.errors import ConfigError
+from activeview.world.config import SplitSizes, load_world_config
 
 CONFIG = "configs/experiment/quickstart_cached.yaml"
 
@@ -180,6 +184,65 @@ def test_the_ordering_table_steps_from_the_baseline_through_its_offline_stage_to
     table = ordering_table(ablation, by_stem)
     assert table.rows[0][3:5] == ("-", "-") and table.records[0]["offline_minus_row"] is None
     assert not ordering_table(spec(tmp_path), by_stem).rows  # no row names a baseline
+
+
+@pytest.mark.parametrize(
+    ("compare", "message"),
+    [
+        ("  absent: {ablation: configs/ablation/quickstart.yaml, row: oracle-teacher}\n",
+         r"compare.absent: 'absent' is not a row of this file: name one of \['base'\]"),
+        ("  base: {ablation: configs/ablation/absent.yaml, row: oracle-teacher}\n",
+         "compare.base.ablation configs/ablation/absent.yaml does not exist"),
+        ("  base: {ablation: configs/ablation/quickstart.yaml, row: oracle-techer}\n",
+         r"compare.base.row 'oracle-techer' is not a row of configs/ablation/quickstart.yaml"),
+    ],
+)
+def test_a_bad_comparison_is_refused_naming_it(tmp_path, compare, message):
+    with pytest.raises(ConfigError, match=message):
+        spec(tmp_path, extra=f"compare:\n{compare}")
+
+
+def write_manifest(root: Path, tiny_dataset: Path, **splits: int) -> Path:
+    """A dataset folder holding only the tiny dataset's manifest with other split sizes: all
+    that the comparison reads to tell two worlds' plans apart."""
+    manifest = json.loads((tiny_dataset / "manifest.json").read_text())
+    world = load_world_config("configs/world/tiny.yaml")
+    world = dataclasses.replace(world, splits=SplitSizes(**splits))
+    manifest["world"]["splits"] = splits
+    manifest["world_hash"] = world.scene_hash()
+    root.mkdir()
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    return root
+
+
+def test_rows_of_another_file_are_compared_where_both_worlds_hold_the_protocols_plans(
+    tmp_path, scene_bank, tiny_dataset
+):
+    wide = write_manifest(tmp_path / "wide", tiny_dataset, train=3, val=1, test=1)
+    other_file = tmp_path / "other.yaml"
+    other_file.write_text(
+        f"dataset: {tiny_dataset}\nexperiment: other\nlevers:\n  base: {{config: {CONFIG}}}\n"
+    )
+    text = (
+        f"dataset: {wide}\nexperiment: lever-test\nlevers:\n  wide: {{config: {CONFIG}}}\n"
+        f"compare:\n  wide: {{ablation: {other_file}, row: base}}\n"
+    )
+    ablation = load_ablation(write(tmp_path, text))
+    oracle = evaluate(scene_bank, "oracle", "test", 200, 0)
+    expert = evaluate(scene_bank, "expert", "test", 200, 0)
+    heldout = evaluate(scene_bank, "expert", "train-heldout", 200, 0)
+    mine = {"test": {"wide": [oracle] * 3}, "train_heldout": {"wide": [heldout]}}
+    theirs = {"test": {"base": [expert] * 3}, "train_heldout": {"base": [heldout]}}
+    others = {"wide": (load_ablation(other_file), theirs)}
+    table = comparison_table(ablation, mine, others)
+    test_row, heldout_row = table.rows
+    difference = oracle.overall.reward_mean - expert.overall.reward_mean
+    assert test_row[:3] == ("test", "wide", f"base ({other_file})")
+    assert test_row[3].startswith(f"{difference:+.2f} [")
+    record = table.records[0]
+    assert record["difference_low"] < difference < record["difference_high"]
+    # other training plans: the paper's protocol plays other episodes, so it is not compared
+    assert heldout_row[3] == "n/a: other train plans" and "difference" not in table.records[1]
 
 
 def test_the_command_names_a_missing_ablation_file_in_one_line(tmp_path, capsys):

@@ -51,9 +51,13 @@ from activeview.tracking import (
     open_client,
     resolve_tracking_uri,
 )
+from activeview.training.checkpoints import generator_version
 from activeview.utils.config import from_mapping, load_yaml
 from activeview.utils.environment import environment_variable
 from activeview.utils.errors import ConfigError
+from activeview.world.config import WorldConfig
+
+Reports = Mapping[str, Mapping[str, Sequence[EvaluationReport]]]  # by artefact stem, by row
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,15 @@ class LeverFile:
 
 
 @dataclass(frozen=True)
+class ComparisonFile:
+    """A row of another ablation file (e.g. the same recipe on another world) to compare a row
+    of this one with, on the episodes both were evaluated on."""
+
+    ablation: str
+    row: str
+
+
+@dataclass(frozen=True)
 class AblationFile:
     """An ablation YAML as written.
 
@@ -79,6 +92,8 @@ class AblationFile:
         seeds: training seeds, one fit per lever each.
         levers: row name -> :class:`LeverFile`, in table order.
         bootstrap: the intervals of the ratios to the Expert.
+        compare: row name -> :class:`ComparisonFile`, each pair's difference in mean reward
+            paired on their shared episodes (``comparison.md``).
     """
 
     dataset: str
@@ -88,13 +103,19 @@ class AblationFile:
     workers: int = 1
     seeds: tuple[int, ...] = (0, 1, 2)
     bootstrap: BootstrapConfig = BootstrapConfig()
+    compare: dict[str, ComparisonFile] = field(default_factory=dict)
 
 
-def load_ablation(path: str | Path, dataset: Path | None = None) -> AblationFile:
-    """Read and check an ablation file; ``dataset`` replaces the file's."""
+def load_ablation(
+    path: str | Path, dataset: Path | None = None, comparisons: bool = True
+) -> AblationFile:
+    """Read and check an ablation file; ``dataset`` replaces the file's. ``comparisons=False``
+    drops its ``compare`` entries (a compared file's own are not followed)."""
     raw = load_yaml(path)
     if dataset is not None:
         raw["dataset"] = str(dataset)
+    if not comparisons:
+        raw.pop("compare", None)
     spec = from_mapping(AblationFile, raw, f"ablation {path}: ")
     if not spec.levers:
         raise ConfigError(f"ablation {path}: levers is empty: name at least one row")
@@ -116,6 +137,20 @@ def load_ablation(path: str | Path, dataset: Path | None = None) -> AblationFile
             raise ConfigError(
                 f"ablation {path}: levers.{name}.overrides sets {sorted(fixed)}, which the "
                 "ablation fixes for every row (dataset, seed, tracking, evaluation)"
+            )
+    for name, other in spec.compare.items():
+        where = f"ablation {path}: compare.{name}"
+        if name not in spec.levers:
+            raise ConfigError(
+                f"{where}: {name!r} is not a row of this file: name one of {sorted(spec.levers)}"
+            )
+        if not Path(other.ablation).is_file():
+            raise ConfigError(f"{where}.ablation {other.ablation} does not exist")
+        rows = load_ablation(other.ablation, comparisons=False).levers
+        if other.row not in rows:
+            raise ConfigError(
+                f"{where}.row {other.row!r} is not a row of {other.ablation}: name one of "
+                f"{sorted(rows)}"
             )
     return spec
 
@@ -591,9 +626,7 @@ ORDERING_STEPS = (
 )
 
 
-def ordering_table(
-    spec: AblationFile, by_stem: Mapping[str, Mapping[str, Sequence[EvaluationReport]]]
-) -> Table:
+def ordering_table(spec: AblationFile, by_stem: Reports) -> Table:
     """The paper's ordering DT-Online-Expert > DT-Offline > DT-Online-Random, step by step, for
     each row that names a baseline: the baseline row (DT-Online-Expert), the baseline's offline
     stage (DT-Offline) and the row (DT-Online-Random), their differences in mean reward paired
@@ -628,6 +661,78 @@ def ordering_table(
         "ordering",
         f"The paper's ordering, paired ({spec.experiment})",
         ("protocol", "row", "baseline", *(header for header, _ in ORDERING_STEPS)),
+        tuple(rows),
+        tuple(records),
+        notes,
+    )
+
+
+def split_plans(dataset: str, split: str) -> tuple[str, str] | None:
+    """What fixes ``dataset``'s floor plans of ``split`` (a stored split): its world's split
+    hash and its detector's checksum; None where it was built by another generator version,
+    whose plans this code cannot vouch for."""
+    manifest = read_manifest(Path(dataset))
+    if generator_version(manifest) is None:
+        return None
+    config = from_mapping(WorldConfig, dict(manifest["world"]), "world")
+    return config.split_hash(split), manifest["detector_checksum"]
+
+
+def compared_reports(spec: AblationFile) -> dict[str, tuple[AblationFile, Reports]]:
+    """Each ``compare`` entry's ablation file and its fits' reports, by this file's row."""
+    files = {other.ablation for other in spec.compare.values()}
+    loaded = {}
+    for path in sorted(files):
+        theirs = load_ablation(path, comparisons=False)
+        loaded[path] = (theirs, read_reports(theirs))
+    return {name: loaded[other.ablation] for name, other in spec.compare.items()}
+
+
+def comparison_table(
+    spec: AblationFile, by_stem: Reports, others: Mapping[str, tuple[AblationFile, Reports]]
+) -> Table:
+    """Each ``compare`` pair's difference in mean reward (this file's row minus the other
+    file's), paired on the same episodes, per evaluation both logged; ``others`` is
+    :func:`compared_reports`. Their datasets may be other worlds: a protocol is compared only
+    where both hold the same plans of its split (the unseen test plans of two worlds that
+    differ in training plans, say), else n/a."""
+    rows, records = [], []
+    plans: dict[tuple[str, str], tuple[str, str] | None] = {}  # each manifest read once
+
+    def plans_of(dataset: str, split: str) -> tuple[str, str] | None:
+        if (dataset, split) not in plans:
+            plans[dataset, split] = split_plans(dataset, split)
+        return plans[dataset, split]
+
+    for name, other in spec.compare.items():
+        theirs, their_stems = others[name]
+        label = f"{other.row} ({other.ablation})"
+        for stem, reports in by_stem.items():
+            mine, reference = reports.get(name, []), their_stems.get(stem, {}).get(other.row, [])
+            if not mine or not reference:
+                continue
+            split = stored_split(mine[0].split)
+            same = plans_of(spec.dataset, split)
+            if same is None or same != plans_of(theirs.dataset, split):
+                rows.append((stem, name, label, f"n/a: other {split} plans"))
+                records.append({"protocol": stem, "row": name, "other": label})
+                continue
+            difference = paired_reward_difference(spec, (name, mine), (label, reference))
+            rows.append((stem, name, label, format_interval(difference)))
+            records.append(
+                {"protocol": stem, "row": name, "other": label}
+                | interval_record("difference", difference)
+            )
+    notes = (
+        "Mean reward of the row minus the other file's row on the same episodes, over seeds, "
+        f"the interval a paired, crossed bootstrap ({spec.bootstrap.confidence:.0%}, "
+        f"{spec.bootstrap.reps} resamples); n/a where the two datasets hold other plans of the "
+        "protocol's split (other training plans, for the paper's protocol).",
+    )
+    return Table(
+        "comparison",
+        f"Rows of other ablation files, paired ({spec.experiment})",
+        ("protocol", "row", "other row", "row - other row [95 % CI, paired]"),
         tuple(rows),
         tuple(records),
         notes,
@@ -669,7 +774,11 @@ def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     for table in tables:
         write_table(out, table)
     metrics = read_run_metrics(spec)
-    for table in (ordering_table(spec, by_stem), diagnostics_table(spec, metrics)):
+    for table in (
+        ordering_table(spec, by_stem),
+        comparison_table(spec, by_stem, compared_reports(spec)),
+        diagnostics_table(spec, metrics),
+    ):
         if table.rows:
             write_table(out, table)
     curves = rtg_curves(metrics)
