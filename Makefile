@@ -4,8 +4,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-WORLD ?= configs/world/quickstart.yaml
-DATA ?= data/quickstart
+WORLD ?= configs/world/quickstart_6.yaml
+DATA ?= data/quickstart_6
 REPORT ?= reports/quickstart
 
 # d3rlpy pins gymnasium 1.0.0, so it stays out of the venv: installed without its dependency

@@ -44,8 +44,8 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
         help="build the quickstart world if missing, "
         "evaluate the reference policies, write the report",
     )
-    qs.add_argument("--world", default="configs/world/quickstart.yaml")
-    qs.add_argument("--data", type=Path, default=Path("data/quickstart"))
+    qs.add_argument("--world", default="configs/world/quickstart_6.yaml")
+    qs.add_argument("--data", type=Path, default=Path("data/quickstart_6"))
     qs.add_argument("--out", type=Path, default=Path("reports/quickstart"))
     qs.add_argument("--episodes", type=int, default=1000)
     qs.add_argument("--seed", type=int, default=0)
