@@ -225,12 +225,6 @@ def _no_pixels(observe):
     return wrapped
 
 
-RETURN_FOLLOWING = [
-    "--model.init_args.teacher_conditioning",
-    "return",
-    "--model.init_args.return_relabel",
-    "0.5",
-]
 ROLLOUTS_ONLY = ["--model.init_args.teacher_scope", "rollouts"]
 
 
@@ -239,7 +233,7 @@ ROLLOUTS_ONLY = ["--model.init_args.teacher_scope", "rollouts"]
     [
         ("quickstart_teacher", []),
         ("default_teacher", []),
-        ("quickstart_teacher", RETURN_FOLLOWING),
+        ("quickstart_teacher_rtg", []),
         ("quickstart_teacher", ROLLOUTS_ONLY),
         ("default_60_teacher_rtg", []),
         ("default_60_teacher_rtg_8000", []),
@@ -285,6 +279,21 @@ def test_the_best_recipe_is_the_paper_budget_teacher_with_return_following_on_60
         "model.init_args.return_relabel": 1.0,
         "data.dataset": "data/default_60",
         "tracking.experiment": "default-60-teacher-rtg",
+    }
+
+
+def test_the_quickstart_recipe_is_the_teacher_with_the_return_following_row_of_its_ablation():
+    plain = flat_yaml("configs/experiment/quickstart_teacher.yaml")
+    rtg = flat_yaml("configs/experiment/quickstart_teacher_rtg.yaml")
+    changed = {
+        key: rtg.get(key) for key in plain.keys() | rtg.keys() if plain.get(key) != rtg.get(key)
+    }
+    # The row it was measured as, over 6 seeds on the 6-plan world.
+    row = load_ablation("configs/ablation/quickstart_6_rtg.yaml").levers["return-following-6-plans"]
+    assert changed == {
+        **row.overrides,
+        "data.dataset": "data/quickstart_6",
+        "tracking.experiment": "quickstart-teacher-rtg",
     }
 
 

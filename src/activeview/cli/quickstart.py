@@ -1,8 +1,9 @@
 """``activeview quickstart``: the main job on the embedded default world, end to end.
 
 Builds the world if missing, evaluates the reference policies, trains DT-Online-Expert (whose
-offline stage is DT-Offline) with ``activeview fit`` (by default ``quickstart_teacher.yaml``:
-beyond the paper, the Oracle as a teacher on cached features, computed on first use),
+offline stage is DT-Offline) with ``activeview fit`` (by default ``quickstart_teacher_rtg.yaml``:
+beyond the paper, the Oracle as a teacher whose labels follow the return-to-go, on cached
+features computed on first use),
 evaluates every policy on the same episodes under both protocols (``test``: the unseen floor
 plans, the headline; ``train-heldout``: the paper's, the training plans from start poses
 training never started from), and writes every report to ``results.json`` (``{protocol:
@@ -52,10 +53,10 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     qs.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     qs.add_argument(
         "--experiment",
-        default="configs/experiment/quickstart_teacher.yaml",
+        default="configs/experiment/quickstart_teacher_rtg.yaml",
         help="the DT experiment to train (its dataset is replaced by --data); the default is "
-        "beyond the paper (the Oracle teacher on cached features), quickstart.yaml the "
-        "end-to-end recipe",
+        "beyond the paper (the Oracle teacher with return-following labels on cached "
+        "features), quickstart.yaml the end-to-end recipe",
     )
     qs.add_argument("--tracking-root", default="mlruns", help="local MLflow store directory")
     qs.set_defaults(func=quickstart_command)
