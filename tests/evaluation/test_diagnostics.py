@@ -105,24 +105,65 @@ def test_the_expert_over_itself_is_one(scene_bank):
     assert x_expert(returns, expert_returns(scene_bank, ids, HORIZON)) == 1.0
 
 
+def curve_of(means: np.ndarray, episodes: int = 40) -> RTGCurve:
+    """A curve whose targets pay ``means`` on average over episodes of widely varying
+    difficulty, each target's returns the same episodes' shifted by one constant."""
+    difficulty = np.random.default_rng(0).uniform(0.0, 6.0, size=episodes)
+    difficulty -= difficulty.mean()
+    targets = 2.0 * np.arange(1, len(means) + 1)
+    return RTGCurve(targets, means[:, None] + difficulty[None], expert_reward_mean=2.0)
+
+
 def test_the_rtg_summaries_tell_a_steered_policy_from_an_unsteered_one():
-    targets = np.array([2.0, 4.0, 6.0, 8.0])
-    steered = RTGCurve(targets, np.array([1.0, 2.0, 2.5, 4.0]), expert_reward_mean=2.0)
+    steered = curve_of(np.array([1.0, 2.0, 2.5, 4.0]))
+    np.testing.assert_allclose(steered.reward_mean, [1.0, 2.0, 2.5, 4.0])
     assert steered.spearman == pytest.approx(1.0)
-    assert steered.slope == pytest.approx(np.polyfit(targets, steered.reward_mean, 1)[0])
-    assert steered.spread == 3.0
-    flat = RTGCurve(targets, np.full(4, 1.7), expert_reward_mean=2.0)
+    assert steered.slope == pytest.approx(np.polyfit(steered.targets, steered.reward_mean, 1)[0])
+    assert steered.spread == pytest.approx(3.0)
+    flat = RTGCurve(np.array([2.0, 4.0, 6.0, 8.0]), np.full((4, 3), 1.7), expert_reward_mean=2.0)
     assert (flat.spearman, flat.slope, flat.spread) == (0.0, 0.0, 0.0)
     assert steered.best_target == 8.0 and flat.best_target == 2.0  # the first of equals
-    assert flat.metrics() == {
-        "rtg/val_reward_2": 1.7,
-        "rtg/val_reward_4": 1.7,
-        "rtg/val_reward_6": 1.7,
-        "rtg/val_reward_8": 1.7,
+    metrics = flat.metrics()
+    assert {key: metrics[key] for key in list(metrics)[:7]} == {
+        "rtg/val_reward_2": pytest.approx(1.7),
+        "rtg/val_reward_4": pytest.approx(1.7),
+        "rtg/val_reward_6": pytest.approx(1.7),
+        "rtg/val_reward_8": pytest.approx(1.7),
         "rtg/spearman": 0.0,
         "rtg/slope": 0.0,
         "rtg/spread": 0.0,
     }
+    assert metrics["rtg/step_4_6"] == metrics["rtg/rise_high"] == metrics["rtg/drops"] == 0.0
+
+
+def test_rtg_steps_are_paired_so_episode_difficulty_cancels_and_drops_beyond_noise_count():
+    curve = curve_of(np.array([1.0, 2.0, 1.9, 1.5]))
+    # Every episode pays exactly +1.0, -0.1 and -0.4 more than at the target before: the
+    # paired intervals are points, though each target's returns spread over 6 units.
+    steps = curve.steps()
+    assert [s.point for s in steps] == pytest.approx([1.0, -0.1, -0.4])
+    bounds = [(s.low, s.high) for s in steps]
+    np.testing.assert_allclose(bounds, [[1.0, 1.0], [-0.1, -0.1], [-0.4, -0.4]])
+    metrics = curve.metrics()
+    assert metrics["rtg/step_4_6"] == pytest.approx(-0.1)
+    assert metrics["rtg/step_6_8_high"] == pytest.approx(-0.4)
+    assert metrics["rtg/rise"] == metrics["rtg/rise_low"] == pytest.approx(0.5)
+    assert metrics["rtg/drops"] == 2.0
+    noisy = RTGCurve(
+        np.array([2.0, 4.0]),
+        np.stack([np.zeros(100), np.random.default_rng(1).normal(0.0, 1.0, 100)]),
+        expert_reward_mean=1.0,
+    )
+    (step,) = noisy.steps()
+    assert step.low < 0 < step.high and noisy.metrics()["rtg/drops"] == 0.0  # within noise
+    assert noisy.steps() == [step]  # seeded: the same interval every time
+    assert noisy.format().splitlines()[-1].startswith(f"rise 2 -> 4: {step.text(signed=True)}")
+
+
+def test_a_single_target_curve_has_no_steps():
+    single = RTGCurve(np.array([10.0]), np.ones((1, 5)), expert_reward_mean=1.0)
+    assert single.steps() == [] and "rtg/drops" not in single.metrics()
+    assert single.format().splitlines()[1].split()[:2] == ["10", "1.00"]
 
 
 def test_the_rtg_curve_rolls_out_one_policy_per_target_on_the_same_episodes(scene_bank):
@@ -135,7 +176,7 @@ def test_the_rtg_curve_rolls_out_one_policy_per_target_on_the_same_episodes(scen
         return ExpertPolicy() if target > 5 else RandomPolicy()
 
     curve = rtg_curve(policy_for, env, ids, [2.0, 10.0], seed=0, batch_size=7)
-    assert asked == [2.0, 10.0]
+    assert asked == [2.0, 10.0] and curve.returns.shape == (2, len(ids))
     expert = expert_returns(scene_bank, ids, HORIZON).mean()
     assert curve.expert_reward_mean == pytest.approx(expert)
     assert curve.reward_mean[1] == pytest.approx(expert)  # batches of 7 change nothing

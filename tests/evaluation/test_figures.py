@@ -46,7 +46,8 @@ def test_reward_map_of_an_empty_slot_is_an_error(scene_bank, tmp_path):
 
 
 def test_rtg_curve_is_a_png_of_its_size(tmp_path):
-    curve = RTGCurve(np.array([2.0, 6.0, 10.0]), np.array([1.0, 1.5, 1.2]), expert_reward_mean=1.4)
+    returns = np.array([1.0, 1.5, 1.2])[:, None] + np.linspace(-1.0, 1.0, 9)[None]
+    curve = RTGCurve(np.array([2.0, 6.0, 10.0]), returns, expert_reward_mean=1.4)
     image = read_png(plot_rtg_curve(curve, tmp_path / "rtg.png", size=(320, 200)))
     assert image.shape[:2] == (200, 320) and image.std() > 0
 

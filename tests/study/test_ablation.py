@@ -259,7 +259,8 @@ def test_the_rtg_table_gives_each_targets_reward_over_seeds_and_how_many_seeds_r
         "rising", [{2.0: 1.0, 6.0: 2.0, 10.0: 3.0}, {10.0: 4.0, 2.0: 1.0, 6.0: 2.0}], targets
     )
     flat = curve_matrix("flat", [{2.0: 2.0, 6.0: 2.5, 10.0: 2.5}], targets)
-    table = rtg_table(ablation, targets, {"rising": rising, "flat": flat})
+    drops = {"rising": [0.0, 1.0]}  # the second seed has a step down beyond noise
+    table = rtg_table(ablation, targets, {"rising": rising, "flat": flat}, drops)
     assert table.header[2:5] == ("R = 2", "R = 6", "R = 10")
     assert table.rows[0] == (
         "rising",
@@ -269,8 +270,10 @@ def test_the_rtg_table_gives_each_targets_reward_over_seeds_and_how_many_seeds_r
         "3.50 ± 0.71 (2/3 seeds)",
         "1.00 ± 0.00 (2/3 seeds)",
         "2/2",
+        "1/2",
     )
-    assert table.rows[1][-1] == "0/1"  # 6 -> 10 does not rise
+    assert table.rows[1][-2:] == ("0/1", "-")  # 6 -> 10 does not rise; no rtg/drops logged
+    assert table.records[0]["dropping_seeds"] == 1 and table.records[1]["dropping_seeds"] is None
     assert table.records[0]["val_reward_10"] == pytest.approx(3.5)
     with pytest.raises(ConfigError, match="other targets than the ablation's other fits"):
         curve_matrix("odd", [{2.0: 1.0, 8.0: 1.0}], targets)
@@ -308,6 +311,8 @@ def test_the_command_runs_each_fit_once_and_writes_a_table_per_protocol_and_the_
     assert "| tiny | 1/1 |" in (out / "ablation_test_offline.md").read_text()
     curves = (out / "rtg_curve.md").read_text()
     assert "| tiny | 1/1 |" in curves and "R = 10" in curves
+    (row,) = [line for line in curves.splitlines() if line.startswith("| tiny |")]
+    assert row.rstrip(" |").rsplit("| ", 1)[-1] in ("0/1", "1/1")  # the fit logged rtg/drops
     assert (out / "rtg_curve.png").stat().st_size > 0
     assert "| tiny | 1/1 |" in (out / "diagnostics.md").read_text()
     capsys.readouterr()

@@ -8,7 +8,8 @@
   (ties are compared by value, so any of several optimal actions agrees) and *regret* is the
   optimal return from the start pose minus the return collected.
 - The RTG curve is a return-conditioned policy's reward as a function of its target return,
-  with summaries of how much the target steers it.
+  with summaries of how much the target steers it and, since every target replays the same
+  episodes, paired bootstrap intervals of each step between targets.
 """
 
 from __future__ import annotations
@@ -22,12 +23,16 @@ from scipy import stats
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import BatchedEnv
 from activeview.evaluation.rollout import Rollout, rollout, rollout_batches
+from activeview.evaluation.statistics import Interval, paired_difference
 from activeview.policies.base import Policy
 from activeview.policies.heuristic import ExpertPolicy
 from activeview.policies.oracle import optimal_values, target_graph
+from activeview.utils.errors import ConfigError
 
 # Returns are sums of float32 rewards: values this close to the best are ties.
 TIE_TOLERANCE = 1e-6
+# Bootstrap replicates of the RTG curve's paired step intervals (seeded 0: a run logs the same).
+RTG_BOOTSTRAP_REPS = 2000
 
 
 def expert_returns(bank: SceneBank, episode_ids: np.ndarray, horizon: int) -> np.ndarray:
@@ -129,11 +134,17 @@ class OracleValues:
 
 @dataclass(frozen=True)
 class RTGCurve:
-    """A return-conditioned policy's mean return at each target return (its first RTG)."""
+    """A return-conditioned policy's returns at each target return (its first RTG), every
+    target rolled out on the same episodes, so that steps between targets compare paired."""
 
     targets: np.ndarray  # (G,) float64, increasing
-    reward_mean: np.ndarray  # (G,) float64
+    returns: np.ndarray  # (G, E) float64: row g, each episode's return at targets[g]
     expert_reward_mean: float  # the Expert's on the same episodes
+
+    @property
+    def reward_mean(self) -> np.ndarray:
+        """(G,) mean return at each target."""
+        return self.returns.mean(axis=1)
 
     @property
     def spearman(self) -> float:
@@ -164,17 +175,88 @@ class RTGCurve:
         """The target with the highest mean return (the first of equals)."""
         return float(self.targets[int(np.argmax(self.reward_mean))])
 
+    def difference(self, high: int, low: int, reps: int = RTG_BOOTSTRAP_REPS) -> Interval:
+        """Mean return at ``targets[high]`` minus at ``targets[low]``, with a 95 % bootstrap
+        interval over the shared episodes (an episode's difficulty cancels out)."""
+        return paired_difference(
+            self.returns[high][None], self.returns[low][None], "mean", reps, seed=0
+        )
+
+    def steps(self, reps: int = RTG_BOOTSTRAP_REPS) -> list[Interval]:
+        """Each target's mean return minus the previous target's, paired (G - 1 intervals)."""
+        return [self.difference(g + 1, g, reps) for g in range(self.targets.size - 1)]
+
     def metrics(self, prefix: str = "rtg") -> dict[str, float]:
-        """``<prefix>/val_reward_<target>`` per target and the summaries."""
+        """``<prefix>/val_reward_<target>`` per target and the summaries; with two targets or
+        more, each step's paired difference ``<prefix>/step_<a>_<b>`` with its ``_low`` and
+        ``_high`` bounds, the whole curve's ``<prefix>/rise`` (last target minus first, the
+        same) and ``<prefix>/drops``: the steps whose interval lies below 0 (a target that
+        pays less than the one below it beyond noise)."""
         curve = {
             f"{prefix}/val_reward_{target:g}": float(reward)
             for target, reward in zip(self.targets, self.reward_mean, strict=True)
         }
-        return curve | {
+        summaries = {
             f"{prefix}/spearman": self.spearman,
             f"{prefix}/slope": self.slope,
             f"{prefix}/spread": self.spread,
         }
+        if self.targets.size < 2:
+            return curve | summaries
+        steps = self.steps()
+        named = {
+            f"step_{a:g}_{b:g}": step
+            for a, b, step in zip(self.targets[:-1], self.targets[1:], steps, strict=True)
+        }
+        named["rise"] = self.difference(self.targets.size - 1, 0)
+        intervals = {
+            f"{prefix}/{name}{suffix}": value
+            for name, interval in named.items()
+            for suffix, value in (
+                ("", interval.point),
+                ("_low", interval.low),
+                ("_high", interval.high),
+            )
+        }
+        drops = {f"{prefix}/drops": float(sum(step.high < 0 for step in steps))}
+        return curve | summaries | intervals | drops
+
+    def to_json(self) -> dict:
+        """Targets, mean returns, the summaries and every episode's returns (row per target)."""
+        return {
+            "targets": self.targets.tolist(),
+            "reward_mean": self.reward_mean.tolist(),
+            "expert_reward_mean": self.expert_reward_mean,
+            "episodes": int(self.returns.shape[1]),
+            "metrics": self.metrics(),
+            "returns": self.returns.tolist(),
+        }
+
+    def format(self) -> str:
+        """A plain-text table: per target its mean return and x Expert, and the paired step
+        from the target before; then the rise from the first target to the last."""
+        rows = [f"{'target':>7} {'reward':>13} {'x Expert':>8}   step from the target before"]
+        steps = [None, *self.steps()] if self.targets.size > 1 else [None]
+        for target, returns, step in zip(self.targets, self.returns, steps, strict=True):
+            ratio = x_expert(returns, np.array([self.expert_reward_mean]))
+            reward = f"{returns.mean():.2f} ± {returns.std():.2f}"
+            change = "" if step is None else step.text(signed=True)
+            rows.append(f"{target:>7g} {reward:>13} {ratio:>8.2f}   {change}")
+        if self.targets.size > 1:
+            rise = self.difference(self.targets.size - 1, 0).text(signed=True)
+            rows.append(
+                f"rise {self.targets[0]:g} -> {self.targets[-1]:g}: {rise} (paired, 95 %), "
+                f"Spearman {self.spearman:.2f}, {self.returns.shape[1]} episodes, "
+                f"Expert {self.expert_reward_mean:.2f}"
+            )
+        return "\n".join(rows)
+
+
+def check_rtg_targets(targets: Sequence[float], name: str) -> None:
+    """Refuse target returns that are not finite and strictly increasing, naming ``name``."""
+    values = np.asarray(targets, dtype=np.float64)
+    if not np.isfinite(values).all() or (np.diff(values) <= 0).any():
+        raise ConfigError(f"{name} must be finite and increasing, got {list(targets)}")
 
 
 def rtg_curve(
@@ -187,12 +269,12 @@ def rtg_curve(
 ) -> RTGCurve:
     """The :class:`RTGCurve` of the policies ``policy_for(target)`` on ``episode_ids``, the
     Expert's mean return beside it; each target replays the same episodes and seeds."""
-    rewards = [
-        rollout_batches(policy_for(target), env, episode_ids, seed, batch_size).total_reward.mean()
+    returns = [
+        rollout_batches(policy_for(target), env, episode_ids, seed, batch_size).total_reward
         for target in targets
     ]
     return RTGCurve(
         targets=np.asarray(targets, dtype=np.float64),
-        reward_mean=np.asarray(rewards, dtype=np.float64),
+        returns=np.stack(returns).astype(np.float64),
         expert_reward_mean=float(expert_returns(env.bank, episode_ids, env.horizon).mean()),
     )

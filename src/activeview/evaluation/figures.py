@@ -183,16 +183,21 @@ def plot_intervals(
 
 def plot_rtg_curve(curve: RTGCurve, path: str | Path, size: tuple[int, int] = (640, 400)) -> Path:
     """Mean validation return against the target return (the first return-to-go), with the
-    Expert's mean return on the same episodes as a horizontal line."""
+    Expert's mean return on the same episodes as a horizontal line; the title gives the
+    Spearman correlation, the paired rise from the first target to the last with its 95 %
+    interval, and how many steps fall beyond noise."""
     fig = Figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
     ax = fig.add_subplot()
     ax.plot(curve.targets, curve.reward_mean, "o-", label="greedy policy")
     ax.axhline(curve.expert_reward_mean, color="tab:orange", ls="--", label="Expert")
     ax.set_xlabel("target return (first return-to-go)")
     ax.set_ylabel("mean episode reward (val)")
-    ax.set_title(
-        f"Spearman {curve.spearman:.2f}, slope {curve.slope:.3f}, spread {curve.spread:.2f}"
-    )
+    title = f"Spearman {curve.spearman:.2f}"
+    if curve.targets.size > 1:
+        rise = curve.difference(curve.targets.size - 1, 0)
+        drops = sum(step.high < 0 for step in curve.steps())
+        title += f", rise {rise.text(signed=True)}, steps down beyond noise: {drops}"
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     return _save(fig, path)
 

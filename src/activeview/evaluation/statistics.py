@@ -49,9 +49,11 @@ class Interval:
     high: float
     n_runs: int  # runs used, after dropping missing ones
 
-    def text(self) -> str:
-        """``1.47 [1.37, 1.59]``: the point and its bounds, two decimals, as the tables print."""
-        return f"{self.point:.2f} [{self.low:.2f}, {self.high:.2f}]"
+    def text(self, signed: bool = False) -> str:
+        """``1.47 [1.37, 1.59]``: the point and its bounds, two decimals, as the tables print;
+        ``signed`` for differences: ``+0.13 [-0.02, +0.27]``."""
+        f = "+.2f" if signed else ".2f"
+        return f"{self.point:{f}} [{self.low:{f}}, {self.high:{f}}]"
 
 
 def _iqm_rows(x: np.ndarray) -> np.ndarray:

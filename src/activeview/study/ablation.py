@@ -261,6 +261,7 @@ def read_reports(spec: AblationFile) -> dict[str, dict[str, list[EvaluationRepor
 
 
 RTG_METRIC = "rtg/val_reward_"
+RTG_DROPS = "rtg/drops"
 # The run diagnostics of every DT fit (*Tracking*) that ``diagnostics.md`` gives per lever.
 DIAGNOSTICS = (
     "train_plans/x_expert",
@@ -343,13 +344,19 @@ def curve_matrix(
 
 
 def rtg_table(
-    spec: AblationFile, targets: Sequence[float], curves: Mapping[str, np.ndarray]
+    spec: AblationFile,
+    targets: Sequence[float],
+    curves: Mapping[str, np.ndarray],
+    drops: Mapping[str, Sequence[float]] | None = None,
 ) -> Table:
     """One row per lever from its (seeds, targets) curves: the validation reward at each
-    target over seeds, its rank correlation with the target and how many seeds rise strictly
-    from each target to the next."""
+    target over seeds, its rank correlation with the target, how many seeds rise strictly
+    from each target to the next, and, from each fit's ``rtg/drops`` (``drops``, per lever:
+    the seeds that logged it), how many seeds have a step whose paired interval lies below 0."""
+    drops = drops or {}
     rows, records = [], []
     for name, rewards in curves.items():
+        dropped = [count > 0 for count in drops.get(name, ())]
         seeds = len(rewards)
         spearman = SeedSummary(
             tuple(float(stats.spearmanr(targets, row).statistic) for row in rewards),
@@ -364,6 +371,7 @@ def rtg_table(
                 *(cell.format() for cell in cells),
                 spearman.format(),
                 f"{rising}/{seeds}",
+                f"{sum(dropped)}/{len(dropped)}" if dropped else "-",
             )
         )
         records.append(
@@ -373,6 +381,7 @@ def rtg_table(
                 **{f"val_reward_{t:g}": c.mean for t, c in zip(targets, cells, strict=True)},
                 "spearman": spearman.mean,
                 "rising_seeds": rising,
+                "dropping_seeds": sum(dropped) if dropped else None,
             }
         )
     header = (
@@ -381,11 +390,15 @@ def rtg_table(
         *(f"R = {t:g}" for t in targets),
         "Spearman",
         "seeds rising at every step",
+        "seeds with a step down beyond noise",
     )
     notes = (
         "Validation reward (mean ± sd over seeds) of the greedy policy after training, rolled "
         "out from each target return (its first return-to-go) on the validation plans "
         "(`rtg/val_reward_<R>` of each fit).",
+        "A step down beyond noise: a target whose reward minus the target below's, paired on "
+        "the same episodes, has its 95 % bootstrap interval below 0 (`rtg/drops` of each fit; "
+        "'-' for fits logged before it was).",
     )
     return Table(
         "rtg_curve",
@@ -785,6 +798,10 @@ def write_ablation(spec: AblationFile, out: Path) -> list[Table]:
     if curves:
         targets = curve_targets(curves)
         matrices = {name: curve_matrix(name, runs, targets) for name, runs in curves.items()}
-        write_table(out, rtg_table(spec, targets, matrices))
+        drops = {
+            name: [run[RTG_DROPS] for run in runs if RTG_DROPS in run]
+            for name, runs in metrics.items()
+        }
+        write_table(out, rtg_table(spec, targets, matrices, drops))
         plot_rtg_curves(np.asarray(targets), matrices, out / "rtg_curve.png")
     return tables

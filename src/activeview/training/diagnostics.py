@@ -29,6 +29,7 @@ from activeview.envs.batched import BatchedEnv
 from activeview.evaluation.diagnostics import (
     OracleValues,
     RTGCurve,
+    check_rtg_targets,
     expert_returns,
     rtg_curve,
     x_expert,
@@ -59,12 +60,7 @@ class DiagnosticsConfig:
     rtg_every_n_epochs: int = 0
 
     def __post_init__(self) -> None:
-        targets = np.asarray(self.rtg_targets, dtype=np.float64)
-        if not np.isfinite(targets).all() or (np.diff(targets) <= 0).any():
-            raise ValueError(
-                f"diagnostics.rtg_targets must be finite and increasing, got "
-                f"{list(self.rtg_targets)}"
-            )
+        check_rtg_targets(self.rtg_targets, "diagnostics.rtg_targets")
         if self.rtg_every_n_epochs < 0:
             raise ValueError(
                 f"diagnostics.rtg_every_n_epochs must be >= 0 (0 = at the end only), got "
