@@ -281,6 +281,44 @@ def test_evaluate_target_return_conditions_a_checkpoint_and_is_refused_for_refer
     assert "--target-return conditions a trained Decision Transformer" in errors[0]
 
 
+def test_evaluate_rtg_targets_gives_the_checkpoints_curve_on_the_reports_episodes(
+    trained, tiny_dataset, capsys, tmp_path
+):
+    best = trained.checkpoints / trained.report.checkpoint
+    out = tmp_path / "curve.json"
+    arguments = ("--policy", best, "--episodes", 20, "--rtg-targets", 0, 10, "--json", out)
+    code, stdout, errors = run(capsys, "evaluate", "--dataset", tiny_dataset, *arguments)
+    assert code == 0, errors
+    curve = json.loads(out.read_text())
+    assert curve["targets"] == [0.0, 10.0] and curve["episodes"] == 20
+    assert len(curve["returns"]) == 2 and len(curve["returns"][1]) == 20
+    # The report's episodes: at T = 10, the trained target, the fit's own report.
+    assert curve["reward_mean"][1] == pytest.approx(trained.report.overall.reward_mean)
+    step = curve["metrics"]["rtg/step_0_10"]
+    assert step == pytest.approx(curve["reward_mean"][1] - curve["reward_mean"][0])
+    assert "rise 0 -> 10" in stdout and curve["transfer"] is None
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (("--policy", "expert", "--rtg-targets", 2, 4), "not the expert policy"),
+        (("--policy", "x.ckpt", "--rtg-targets", 4, 2), "must be finite and increasing"),
+        (
+            ("--policy", "x.ckpt", "--rtg-targets", 2, "--target-return", 4),
+            "--target-return and --rtg-targets both set the return-to-go",
+        ),
+    ],
+    ids=["reference-policy", "decreasing", "both-returns"],
+)
+def test_evaluate_rtg_targets_refuses_bad_arguments_in_one_line(
+    arguments, message, tiny_dataset, capsys
+):
+    # x.ckpt does not exist: each is refused before a checkpoint is read
+    code, _, errors = run(capsys, "evaluate", "--dataset", tiny_dataset, *arguments)
+    assert code == 2 and len(errors) == 1 and message in errors[0]
+
+
 @pytest.mark.parametrize(
     ("overrides", "sizes"),
     [

@@ -6,11 +6,14 @@ import argparse
 import dataclasses
 import json
 import logging
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from activeview.data import load_bank
+from activeview.data.bank import SceneBank
 from activeview.data.features import cached_name
 from activeview.envs import DEFAULT_HORIZON, BatchedEnv, select_episodes
 from activeview.envs.episodes import (
@@ -20,7 +23,8 @@ from activeview.envs.episodes import (
     check_heldout_fraction,
     stored_split,
 )
-from activeview.evaluation.evaluate import evaluate, format_table
+from activeview.evaluation.diagnostics import RTGCurve, check_rtg_targets, rtg_curve
+from activeview.evaluation.evaluate import evaluate, evaluation_episodes, format_table
 from activeview.evaluation.figures import plot_episode, plot_reward_map
 from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.rollout import rollout
@@ -73,7 +77,19 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
         help="first return-to-go of a return-conditioned checkpoint (the Decision "
         "Transformer); default: the one it was trained with (model.target_return, else T)",
     )
-    ev.add_argument("--json", type=Path, default=None, help="write the report here")
+    ev.add_argument(
+        "--rtg-targets",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="R",
+        help="instead of the report, the RTG curve of a return-conditioned checkpoint: its "
+        "greedy reward at each target return on the same episodes, with each step's paired "
+        "95 %% interval (e.g. 2 4 6 8 10)",
+    )
+    ev.add_argument(
+        "--json", type=Path, default=None, help="write the report (or the RTG curve) here"
+    )
     ev.set_defaults(func=evaluate_command)
 
     plot = subparsers.add_parser(
@@ -103,6 +119,8 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
 def evaluate_command(args: argparse.Namespace) -> int:
     if args.heldout_fraction is not None:
         check_heldout_fraction(args.heldout_fraction, "--heldout-fraction")
+    if args.rtg_targets is not None:
+        return rtg_curve_command(args)
     if is_checkpoint(args.policy):
         report = checkpoint_report(args)
     else:
@@ -135,22 +153,58 @@ def is_checkpoint(policy: str) -> bool:
     return policy not in POLICIES and (policy.endswith(".ckpt") or Path(policy).is_file())
 
 
+def rtg_curve_command(args: argparse.Namespace) -> int:
+    """``--rtg-targets``: the checkpoint's RTG curve on the episodes its report would use."""
+    if args.target_return is not None:
+        raise ConfigError(
+            "--target-return and --rtg-targets both set the return-to-go: give one of them"
+        )
+    if not is_checkpoint(args.policy):
+        raise ConfigError(
+            f"--rtg-targets rolls out a trained Decision Transformer, not the {args.policy} "
+            "policy: give a checkpoint or drop it"
+        )
+    check_rtg_targets(args.rtg_targets, "--rtg-targets")
+    curve, transfer = checkpoint_rtg_curve(args)
+    title = f"RTG curve of {args.policy}, split {args.split}, horizon {args.horizon}"
+    if transfer:
+        title += f", transfer test from world {transfer['checkpoint_world']['world_hash']}"
+    print(title)
+    print(curve.format())
+    if args.json is not None:
+        record = {"policy": args.policy, "split": args.split, "seed": args.seed}
+        write_json(args.json, record | {"transfer": transfer} | curve.to_json())
+    return 0
+
+
+def checkpoint_rtg_curve(args: argparse.Namespace) -> tuple[RTGCurve, dict[str, Any] | None]:
+    """The greedy RTG curve of the Decision Transformer in ``args.policy`` at
+    ``args.rtg_targets``, on the episodes ``activeview evaluate`` draws for the same split,
+    number and seed, and the transfer record (None on the checkpoint's own world)."""
+    import torch
+
+    module, bank, fraction, transfer = load_checkpoint(args)
+    if not module.conditions_on_return:
+        raise ConfigError(
+            f"--rtg-targets conditions a Decision Transformer; {args.policy} holds "
+            f"{module.hparams.method}, which reads no return-to-go: drop --rtg-targets"
+        )
+    pool = select_episodes(bank, split=args.split, heldout_fraction=fraction)
+    ids, _ = evaluation_episodes(pool, args.episodes, args.seed)
+    env = BatchedEnv(bank, horizon=args.horizon, max_depth=module.max_depth, images=module.images)
+    with torch.no_grad():
+        policy_for = partial(module.policy, 0.0)  # greedy, at each target return
+        curve = rtg_curve(policy_for, env, ids, args.rtg_targets, args.seed, len(ids))
+    return curve, transfer
+
+
 def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
     """The report of the policy in checkpoint ``args.policy`` on its trained categories,
     refused for a world whose observations differ; on a compatible world other than its own,
     the report records the transfer."""
-    # Lightning and torch load only for learned policies: they take seconds to import.
-    from activeview.training.checkpoints import (
-        World,
-        checkpoint_meta,
-        load_module,
-        transfer_record,
-    )
     from activeview.training.policy_module import evaluate_module
 
-    world = World.of(args.dataset)
-    meta = checkpoint_meta(args.policy)
-    module = load_module(args.policy, world)
+    module, bank, fraction, transfer = load_checkpoint(args)
     if args.target_return is not None:
         if not module.conditions_on_return:
             raise ConfigError(
@@ -158,6 +212,36 @@ def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
                 f"{module.hparams.method}, which reads no return-to-go: drop --target-return"
             )
         module.hparams.target_return = args.target_return
+    report = evaluate_module(
+        module,
+        bank,
+        module.hparams.method,
+        args.split,
+        args.episodes,
+        args.seed,
+        args.horizon,
+        fraction,
+    )
+    return dataclasses.replace(report, transfer=transfer)
+
+
+def load_checkpoint(
+    args: argparse.Namespace,
+) -> tuple[Any, SceneBank, float, dict[str, Any] | None]:
+    """The module of checkpoint ``args.policy`` (refused for a world whose observations
+    differ), the bank of ``args.split`` on its trained categories with the views it reads, the
+    held-out share of the training starts, and the transfer record (None on its own world)."""
+    # Lightning and torch load only for learned policies: they take seconds to import.
+    from activeview.training.checkpoints import (
+        World,
+        checkpoint_meta,
+        load_module,
+        transfer_record,
+    )
+
+    world = World.of(args.dataset)
+    meta = checkpoint_meta(args.policy)
+    module = load_module(args.policy, world)
     fraction = args.heldout_fraction
     if fraction is None:
         fraction = meta.get("heldout_fraction", DEFAULT_HELDOUT_FRACTION)
@@ -177,17 +261,7 @@ def checkpoint_report(args: argparse.Namespace) -> EvaluationReport:
         features=features,
         view_sizes=module.view_sizes,
     )
-    report = evaluate_module(
-        module,
-        bank,
-        module.hparams.method,
-        args.split,
-        args.episodes,
-        args.seed,
-        args.horizon,
-        fraction,
-    )
-    return dataclasses.replace(report, transfer=transfer_record(meta, world))
+    return module, bank, fraction, transfer_record(meta, world)
 
 
 def write_json(path: Path, content: dict) -> None:

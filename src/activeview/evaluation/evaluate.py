@@ -34,6 +34,15 @@ def sample_episodes(pool: np.ndarray, n: int, seed: Seed) -> np.ndarray:
     return np.resize(np.random.default_rng(seed).permutation(pool), n)
 
 
+def evaluation_episodes(
+    pool: np.ndarray, episodes: int, seed: int
+) -> tuple[np.ndarray, np.random.SeedSequence]:
+    """The ``episodes`` ids of ``pool`` an evaluation seeded ``seed`` rolls out, and the seed
+    of its policy's draws: the same episodes for every policy given the same seed."""
+    selection_seed, policy_seed = np.random.SeedSequence(seed).spawn(2)
+    return sample_episodes(pool, episodes, selection_seed), policy_seed
+
+
 def evaluate(
     bank: SceneBank,
     policy_name: str,
@@ -74,8 +83,7 @@ def evaluate_policy(
     ``heldout_fraction`` splits the training plans' starts into ``train`` and
     ``train-heldout``."""
     pool = select_episodes(bank, split=split, heldout_fraction=heldout_fraction)
-    selection_seed, policy_seed = np.random.SeedSequence(seed).spawn(2)
-    ids = sample_episodes(pool, episodes, selection_seed)
+    ids, policy_seed = evaluation_episodes(pool, episodes, seed)
     env = BatchedEnv(bank, horizon=horizon, max_depth=max_depth, images=images)
     report = summarize(bank, rollout(policy, env, ids, policy_seed), name, split)
     held = heldout_fraction if split in ("train", HELDOUT_SPLIT) else None
