@@ -297,6 +297,17 @@ def test_evaluate_rtg_targets_gives_the_checkpoints_curve_on_the_reports_episode
     step = curve["metrics"]["rtg/step_0_10"]
     assert step == pytest.approx(curve["reward_mean"][1] - curve["reward_mean"][0])
     assert "rise 0 -> 10" in stdout and curve["transfer"] is None
+    # Two checkpoints pool their curves: the same one twice pools to its own step.
+    pooled_out = tmp_path / "pooled.json"
+    arguments = ("--policy", best, best, "--episodes", 20, "--rtg-targets", 0, 10)
+    code, stdout, errors = run(
+        capsys, "evaluate", "--dataset", tiny_dataset, *arguments, "--json", pooled_out
+    )
+    assert code == 0, errors
+    pooled = json.loads(pooled_out.read_text())
+    assert len(pooled["curves"]) == 2 and pooled["curves"][1]["returns"] == curve["returns"]
+    assert pooled["pooled"]["steps"][0]["point"] == pytest.approx(step)
+    assert pooled["pooled"]["rise"]["n_runs"] == 2 and "pooled over 2 checkpoints" in stdout
 
 
 @pytest.mark.parametrize(
@@ -308,8 +319,9 @@ def test_evaluate_rtg_targets_gives_the_checkpoints_curve_on_the_reports_episode
             ("--policy", "x.ckpt", "--rtg-targets", 2, "--target-return", 4),
             "--target-return and --rtg-targets both set the return-to-go",
         ),
+        (("--policy", "x.ckpt", "y.ckpt"), "only --rtg-targets pools the curves of several"),
     ],
-    ids=["reference-policy", "decreasing", "both-returns"],
+    ids=["reference-policy", "decreasing", "both-returns", "several-policies"],
 )
 def test_evaluate_rtg_targets_refuses_bad_arguments_in_one_line(
     arguments, message, tiny_dataset, capsys

@@ -1,5 +1,7 @@
 """Diagnostics against the Expert and the Oracle, and the RTG curve's summaries."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,12 +11,14 @@ from activeview.evaluation.diagnostics import (
     OracleValues,
     RTGCurve,
     expert_returns,
+    pooled_rtg_steps,
     rtg_curve,
     x_expert,
 )
 from activeview.evaluation.rollout import Rollout
 from activeview.policies import ExpertPolicy, OraclePolicy, RandomPolicy, solve_finite_horizon
 from activeview.policies.oracle import optimal_values
+from activeview.utils.errors import ConfigError
 
 HORIZON = 10
 
@@ -160,6 +164,24 @@ def test_rtg_steps_are_paired_so_episode_difficulty_cancels_and_drops_beyond_noi
     assert noisy.format().splitlines()[-1].startswith(f"rise 2 -> 4: {step.text(signed=True)}")
 
 
+def test_pooled_rtg_steps_draw_fits_then_episodes_and_need_the_same_episodes():
+    ids = np.arange(40)
+    steep = dataclasses.replace(curve_of(np.array([1.0, 2.0])), episode_ids=ids)
+    shallow = dataclasses.replace(curve_of(np.array([1.0, 1.5])), episode_ids=ids)
+    (step,), rise = pooled_rtg_steps([steep, shallow])
+    # Each fit's episodes all step by +1.0 or +0.5: resampling the two fits gives 0.5 to 1.0.
+    assert step.point == pytest.approx(0.75) and step.n_runs == 2
+    assert (step.low, step.high) == pytest.approx((0.5, 1.0)) and rise == step
+    (alone,), _ = pooled_rtg_steps([steep])
+    assert (alone.low, alone.high) == pytest.approx((1.0, 1.0))
+    other_episodes = dataclasses.replace(shallow, episode_ids=ids + 1)
+    with pytest.raises(ConfigError, match="the same targets and episodes"):
+        pooled_rtg_steps([steep, other_episodes])
+    other_targets = dataclasses.replace(shallow, targets=np.array([2.0, 6.0]))
+    with pytest.raises(ConfigError, match="the same targets and episodes"):
+        pooled_rtg_steps([steep, other_targets])
+
+
 def test_a_single_target_curve_has_no_steps():
     single = RTGCurve(np.array([10.0]), np.ones((1, 5)), expert_reward_mean=1.0)
     assert single.steps() == [] and "rtg/drops" not in single.metrics()
@@ -177,6 +199,7 @@ def test_the_rtg_curve_rolls_out_one_policy_per_target_on_the_same_episodes(scen
 
     curve = rtg_curve(policy_for, env, ids, [2.0, 10.0], seed=0, batch_size=7)
     assert asked == [2.0, 10.0] and curve.returns.shape == (2, len(ids))
+    np.testing.assert_array_equal(curve.episode_ids, ids)
     expert = expert_returns(scene_bank, ids, HORIZON).mean()
     assert curve.expert_reward_mean == pytest.approx(expert)
     assert curve.reward_mean[1] == pytest.approx(expert)  # batches of 7 change nothing

@@ -23,11 +23,17 @@ from activeview.envs.episodes import (
     check_heldout_fraction,
     stored_split,
 )
-from activeview.evaluation.diagnostics import RTGCurve, check_rtg_targets, rtg_curve
+from activeview.evaluation.diagnostics import (
+    RTGCurve,
+    check_rtg_targets,
+    pooled_rtg_steps,
+    rtg_curve,
+)
 from activeview.evaluation.evaluate import evaluate, evaluation_episodes, format_table
 from activeview.evaluation.figures import plot_episode, plot_reward_map
 from activeview.evaluation.report import EvaluationReport
 from activeview.evaluation.rollout import rollout
+from activeview.evaluation.statistics import Interval
 from activeview.policies import POLICIES, make_policy
 from activeview.utils.errors import ConfigError
 from activeview.world.catalog import CATEGORIES
@@ -44,7 +50,9 @@ def add_arguments(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument(
         "--policy",
         required=True,
-        help=f"one of {', '.join(POLICIES)}, or a checkpoint (.ckpt) written by activeview fit",
+        nargs="+",
+        help=f"one of {', '.join(POLICIES)}, or a checkpoint (.ckpt) written by activeview fit; "
+        "with --rtg-targets, several checkpoints (one per training seed) also pool their curves",
     )
     ev.add_argument(
         "--split",
@@ -121,6 +129,12 @@ def evaluate_command(args: argparse.Namespace) -> int:
         check_heldout_fraction(args.heldout_fraction, "--heldout-fraction")
     if args.rtg_targets is not None:
         return rtg_curve_command(args)
+    if len(args.policy) > 1:
+        raise ConfigError(
+            f"--policy takes one policy, got {len(args.policy)}: only --rtg-targets pools the "
+            "curves of several checkpoints"
+        )
+    args = with_policy(args, args.policy[0])
     if is_checkpoint(args.policy):
         report = checkpoint_report(args)
     else:
@@ -153,28 +167,57 @@ def is_checkpoint(policy: str) -> bool:
     return policy not in POLICIES and (policy.endswith(".ckpt") or Path(policy).is_file())
 
 
+def with_policy(args: argparse.Namespace, policy: str) -> argparse.Namespace:
+    """A copy of ``args`` naming the one ``policy``."""
+    return argparse.Namespace(**(vars(args) | {"policy": policy}))
+
+
 def rtg_curve_command(args: argparse.Namespace) -> int:
-    """``--rtg-targets``: the checkpoint's RTG curve on the episodes its report would use."""
+    """``--rtg-targets``: each checkpoint's RTG curve on the episodes its report would use;
+    with several checkpoints, their steps pooled as well."""
     if args.target_return is not None:
         raise ConfigError(
             "--target-return and --rtg-targets both set the return-to-go: give one of them"
         )
-    if not is_checkpoint(args.policy):
-        raise ConfigError(
-            f"--rtg-targets rolls out a trained Decision Transformer, not the {args.policy} "
-            "policy: give a checkpoint or drop it"
-        )
+    for policy in args.policy:
+        if not is_checkpoint(policy):
+            raise ConfigError(
+                f"--rtg-targets rolls out a trained Decision Transformer, not the {policy} "
+                "policy: give a checkpoint or drop it"
+            )
     check_rtg_targets(args.rtg_targets, "--rtg-targets")
-    curve, transfer = checkpoint_rtg_curve(args)
-    title = f"RTG curve of {args.policy}, split {args.split}, horizon {args.horizon}"
-    if transfer:
-        title += f", transfer test from world {transfer['checkpoint_world']['world_hash']}"
-    print(title)
-    print(curve.format())
+    curves, records = [], []
+    for policy in args.policy:
+        curve, transfer = checkpoint_rtg_curve(with_policy(args, policy))
+        title = f"RTG curve of {policy}, split {args.split}, horizon {args.horizon}"
+        if transfer:
+            title += f", transfer test from world {transfer['checkpoint_world']['world_hash']}"
+        print(title)
+        print(curve.format())
+        curves.append(curve)
+        records.append({"policy": policy, "transfer": transfer} | curve.to_json())
+    context = {"split": args.split, "seed": args.seed}
+    if len(curves) == 1:
+        content = records[0] | context
+    else:
+        steps, rise = pooled_rtg_steps(curves)
+        print(format_pooled_steps(curves[0].targets, steps, rise, len(curves)))
+        pooled = {"steps": [dataclasses.asdict(s) for s in steps], "rise": dataclasses.asdict(rise)}
+        content = context | {"curves": records, "pooled": pooled}
     if args.json is not None:
-        record = {"policy": args.policy, "split": args.split, "seed": args.seed}
-        write_json(args.json, record | {"transfer": transfer} | curve.to_json())
+        write_json(args.json, content)
     return 0
+
+
+def format_pooled_steps(
+    targets: np.ndarray, steps: list[Interval], rise: Interval, checkpoints: int
+) -> str:
+    """The pooled steps of several checkpoints' curves, one line each, then the rise."""
+    rows = [f"pooled over {checkpoints} checkpoints (bootstrap over checkpoints, then episodes):"]
+    for low, high, step in zip(targets[:-1], targets[1:], steps, strict=True):
+        rows.append(f"  {low:g} -> {high:g}: {step.text(signed=True)}")
+    rows.append(f"  rise {targets[0]:g} -> {targets[-1]:g}: {rise.text(signed=True)}")
+    return "\n".join(rows)
 
 
 def checkpoint_rtg_curve(args: argparse.Namespace) -> tuple[RTGCurve, dict[str, Any] | None]:

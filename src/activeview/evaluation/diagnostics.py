@@ -23,7 +23,7 @@ from scipy import stats
 from activeview.data.bank import SceneBank
 from activeview.envs.batched import BatchedEnv
 from activeview.evaluation.rollout import Rollout, rollout, rollout_batches
-from activeview.evaluation.statistics import Interval, paired_difference
+from activeview.evaluation.statistics import Interval, interval_estimate, paired_difference
 from activeview.policies.base import Policy
 from activeview.policies.heuristic import ExpertPolicy
 from activeview.policies.oracle import optimal_values, target_graph
@@ -140,6 +140,7 @@ class RTGCurve:
     targets: np.ndarray  # (G,) float64, increasing
     returns: np.ndarray  # (G, E) float64: row g, each episode's return at targets[g]
     expert_reward_mean: float  # the Expert's on the same episodes
+    episode_ids: np.ndarray | None = None  # (E,) the bank episodes replayed, where known
 
     @property
     def reward_mean(self) -> np.ndarray:
@@ -228,6 +229,7 @@ class RTGCurve:
             "reward_mean": self.reward_mean.tolist(),
             "expert_reward_mean": self.expert_reward_mean,
             "episodes": int(self.returns.shape[1]),
+            "episode_ids": None if self.episode_ids is None else self.episode_ids.tolist(),
             "metrics": self.metrics(),
             "returns": self.returns.tolist(),
         }
@@ -250,6 +252,34 @@ class RTGCurve:
                 f"Expert {self.expert_reward_mean:.2f}"
             )
         return "\n".join(rows)
+
+
+def pooled_rtg_steps(
+    curves: Sequence[RTGCurve], reps: int = RTG_BOOTSTRAP_REPS
+) -> tuple[list[Interval], Interval]:
+    """Each step of several fits' curves (their training seeds) on the same episodes, and the
+    rise from the first target to the last: the mean over fits and episodes of each episode's
+    return at one target minus at the other, with a 95 % hierarchical bootstrap interval (fits
+    drawn with replacement, then episodes within each), so seed-to-seed spread widens it."""
+    first = curves[0]
+    for curve in curves[1:]:
+        same_episodes = (
+            first.episode_ids is None
+            or curve.episode_ids is None
+            or np.array_equal(first.episode_ids, curve.episode_ids)
+        )
+        if not np.array_equal(curve.targets, first.targets) or not same_episodes:
+            raise ConfigError(
+                "pooled RTG curves need the same targets and episodes: give checkpoints "
+                "trained on the same categories, or name them with --category"
+            )
+    returns = np.stack([curve.returns for curve in curves])  # (fits, G, E)
+
+    def difference(high: int, low: int) -> Interval:
+        return interval_estimate(returns[:, high] - returns[:, low], "mean", reps, seed=0)
+
+    groups = first.targets.size
+    return [difference(g + 1, g) for g in range(groups - 1)], difference(groups - 1, 0)
 
 
 def check_rtg_targets(targets: Sequence[float], name: str) -> None:
@@ -276,5 +306,6 @@ def rtg_curve(
     return RTGCurve(
         targets=np.asarray(targets, dtype=np.float64),
         returns=np.stack(returns).astype(np.float64),
+        episode_ids=np.asarray(episode_ids),
         expert_reward_mean=float(expert_returns(env.bank, episode_ids, env.horizon).mean()),
     )
