@@ -144,7 +144,7 @@ def test_rtg_steps_are_paired_so_episode_difficulty_cancels_and_drops_beyond_noi
     curve = curve_of(np.array([1.0, 2.0, 1.9, 1.5]))
     # Every episode pays exactly +1.0, -0.1 and -0.4 more than at the target before: the
     # paired intervals are points, though each target's returns spread over 6 units.
-    steps = curve.steps()
+    steps = curve.steps
     assert [s.point for s in steps] == pytest.approx([1.0, -0.1, -0.4])
     bounds = [(s.low, s.high) for s in steps]
     np.testing.assert_allclose(bounds, [[1.0, 1.0], [-0.1, -0.1], [-0.4, -0.4]])
@@ -158,9 +158,10 @@ def test_rtg_steps_are_paired_so_episode_difficulty_cancels_and_drops_beyond_noi
         np.stack([np.zeros(100), np.random.default_rng(1).normal(0.0, 1.0, 100)]),
         expert_reward_mean=1.0,
     )
-    (step,) = noisy.steps()
+    (step,) = noisy.steps
     assert step.low < 0 < step.high and noisy.metrics()["rtg/drops"] == 0.0  # within noise
-    assert noisy.steps() == [step]  # seeded: the same interval every time
+    again = RTGCurve(noisy.targets, noisy.returns.copy(), expert_reward_mean=1.0)
+    assert again.steps == (step,)  # seeded: the same interval every time
     assert noisy.format().splitlines()[-1].startswith(f"rise 2 -> 4: {step.text(signed=True)}")
 
 
@@ -184,7 +185,7 @@ def test_pooled_rtg_steps_draw_fits_then_episodes_and_need_the_same_episodes():
 
 def test_a_single_target_curve_has_no_steps():
     single = RTGCurve(np.array([10.0]), np.ones((1, 5)), expert_reward_mean=1.0)
-    assert single.steps() == [] and "rtg/drops" not in single.metrics()
+    assert single.steps == () and single.rise is None and "rtg/drops" not in single.metrics()
     assert single.format().splitlines()[1].split()[:2] == ["10", "1.00"]
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import stats
@@ -176,16 +177,27 @@ class RTGCurve:
         """The target with the highest mean return (the first of equals)."""
         return float(self.targets[int(np.argmax(self.reward_mean))])
 
-    def difference(self, high: int, low: int, reps: int = RTG_BOOTSTRAP_REPS) -> Interval:
+    def difference(self, high: int, low: int) -> Interval:
         """Mean return at ``targets[high]`` minus at ``targets[low]``, with a 95 % bootstrap
         interval over the shared episodes (an episode's difficulty cancels out)."""
         return paired_difference(
-            self.returns[high][None], self.returns[low][None], "mean", reps, seed=0
+            self.returns[high][None], self.returns[low][None], "mean", RTG_BOOTSTRAP_REPS, seed=0
         )
 
-    def steps(self, reps: int = RTG_BOOTSTRAP_REPS) -> list[Interval]:
+    @cached_property
+    def steps(self) -> tuple[Interval, ...]:
         """Each target's mean return minus the previous target's, paired (G - 1 intervals)."""
-        return [self.difference(g + 1, g, reps) for g in range(self.targets.size - 1)]
+        return tuple(self.difference(g + 1, g) for g in range(self.targets.size - 1))
+
+    @cached_property
+    def rise(self) -> Interval | None:
+        """The last target's mean return minus the first's, paired (None for one target)."""
+        return self.difference(self.targets.size - 1, 0) if self.targets.size > 1 else None
+
+    @property
+    def drops(self) -> int:
+        """How many steps fall beyond noise: their interval lies below 0."""
+        return sum(step.high < 0 for step in self.steps)
 
     def metrics(self, prefix: str = "rtg") -> dict[str, float]:
         """``<prefix>/val_reward_<target>`` per target and the summaries; with two targets or
@@ -202,14 +214,13 @@ class RTGCurve:
             f"{prefix}/slope": self.slope,
             f"{prefix}/spread": self.spread,
         }
-        if self.targets.size < 2:
+        if self.rise is None:
             return curve | summaries
-        steps = self.steps()
         named = {
             f"step_{a:g}_{b:g}": step
-            for a, b, step in zip(self.targets[:-1], self.targets[1:], steps, strict=True)
+            for a, b, step in zip(self.targets[:-1], self.targets[1:], self.steps, strict=True)
         }
-        named["rise"] = self.difference(self.targets.size - 1, 0)
+        named["rise"] = self.rise
         intervals = {
             f"{prefix}/{name}{suffix}": value
             for name, interval in named.items()
@@ -219,8 +230,7 @@ class RTGCurve:
                 ("_high", interval.high),
             )
         }
-        drops = {f"{prefix}/drops": float(sum(step.high < 0 for step in steps))}
-        return curve | summaries | intervals | drops
+        return curve | summaries | intervals | {f"{prefix}/drops": float(self.drops)}
 
     def to_json(self) -> dict:
         """Targets, mean returns, the summaries and every episode's returns (row per target)."""
@@ -238,16 +248,16 @@ class RTGCurve:
         """A plain-text table: per target its mean return and x Expert, and the paired step
         from the target before; then the rise from the first target to the last."""
         rows = [f"{'target':>7} {'reward':>13} {'x Expert':>8}   step from the target before"]
-        steps = [None, *self.steps()] if self.targets.size > 1 else [None]
+        steps = [None, *self.steps]
         for target, returns, step in zip(self.targets, self.returns, steps, strict=True):
             ratio = x_expert(returns, np.array([self.expert_reward_mean]))
             reward = f"{returns.mean():.2f} ± {returns.std():.2f}"
             change = "" if step is None else step.text(signed=True)
             rows.append(f"{target:>7g} {reward:>13} {ratio:>8.2f}   {change}")
-        if self.targets.size > 1:
-            rise = self.difference(self.targets.size - 1, 0).text(signed=True)
+        if self.rise is not None:
             rows.append(
-                f"rise {self.targets[0]:g} -> {self.targets[-1]:g}: {rise} (paired, 95 %), "
+                f"rise {self.targets[0]:g} -> {self.targets[-1]:g}: "
+                f"{self.rise.text(signed=True)} (paired, 95 %), "
                 f"Spearman {self.spearman:.2f}, {self.returns.shape[1]} episodes, "
                 f"Expert {self.expert_reward_mean:.2f}"
             )
@@ -273,6 +283,8 @@ def pooled_rtg_steps(
                 "pooled RTG curves need the same targets and episodes: give checkpoints "
                 "trained on the same categories, or name them with --category"
             )
+    # The fits' rows are the same fits at both targets: drawn together, as paired_difference,
+    # which draws two policies' fits apart, would not.
     returns = np.stack([curve.returns for curve in curves])  # (fits, G, E)
 
     def difference(high: int, low: int) -> Interval:

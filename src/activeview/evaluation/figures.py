@@ -193,10 +193,8 @@ def plot_rtg_curve(curve: RTGCurve, path: str | Path, size: tuple[int, int] = (6
     ax.set_xlabel("target return (first return-to-go)")
     ax.set_ylabel("mean episode reward (val)")
     title = f"Spearman {curve.spearman:.2f}"
-    if curve.targets.size > 1:
-        rise = curve.difference(curve.targets.size - 1, 0)
-        drops = sum(step.high < 0 for step in curve.steps())
-        title += f", rise {rise.text(signed=True)}, steps down beyond noise: {drops}"
+    if curve.rise is not None:
+        title += f", rise {curve.rise.text(signed=True)}, steps down beyond noise: {curve.drops}"
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     return _save(fig, path)
